@@ -1,0 +1,21 @@
+// Loading the input of a subcommand: any animation format of common/io.h, an encoded .mocast
+// file (decoded in full), or "sample:" for the built-in procedural animation.
+#pragma once
+
+#include <string>
+
+#include "common/animation.h"
+#include "common/io.h"
+
+namespace mocast::cli {
+
+// True for the built-in sample's pseudo path "sample:" (optionally "sample:detail=N").
+bool is_sample_path(const std::string& path);
+
+// Reads `path` as described above.
+StatusOr<Animation> load_animation(const std::string& path, const ReadOptions& options = {});
+
+// Bytes of a file, or the summed bytes of the files in a folder; 0 for "sample:".
+uint64_t input_bytes(const std::string& path);
+
+}  // namespace mocast::cli

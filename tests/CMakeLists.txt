@@ -1,0 +1,27 @@
+# One Catch2 executable per tests/test_*.cpp, sharing one precompiled main; every TEST_CASE is
+# registered with ctest. Tests that need the shared real data get the "data" label and the
+# fixture that unpacks the OBJ archives into the build tree (never into the repository).
+find_package(Catch2 REQUIRED)
+include(Catch)
+
+add_library(mocast_catch_main OBJECT catch_main.cpp)
+target_link_libraries(mocast_catch_main PUBLIC Catch2::Catch2)
+
+set(MOCAST_TEST_DATA_DIR "${CMAKE_BINARY_DIR}/test-data")
+add_test(NAME unpack_shared_data
+  COMMAND ${CMAKE_COMMAND} -DDATA_DIR=${MOCAST_DATA_DIR} -DOUT_DIR=${MOCAST_TEST_DATA_DIR}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/unpack_data.cmake)
+set_tests_properties(unpack_shared_data PROPERTIES FIXTURES_SETUP shared_data)
+
+file(GLOB MOCAST_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(source ${MOCAST_TEST_SOURCES})
+  get_filename_component(test_name ${source} NAME_WE)
+  add_executable(${test_name} ${source} $<TARGET_OBJECTS:mocast_catch_main>)
+  target_link_libraries(${test_name} PRIVATE mocast_codec mocast_common Catch2::Catch2)
+  target_compile_definitions(${test_name} PRIVATE
+    MOCAST_DATA_DIR="${MOCAST_DATA_DIR}"
+    MOCAST_TEST_DATA_DIR="${MOCAST_TEST_DATA_DIR}"
+    MOCAST_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  catch_discover_tests(${test_name}
+    PROPERTIES FIXTURES_REQUIRED shared_data TIMEOUT 300)
+endforeach()

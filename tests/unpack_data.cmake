@@ -1,0 +1,20 @@
+# Unpacks the OBJ-sequence archives of the shared data into the build tree, once.
+# Run by ctest as the "unpack_shared_data" fixture; a stamp file per archive makes reruns free.
+file(GLOB archives "${DATA_DIR}/obj-sequences/*.tar.xz")
+if(NOT archives)
+  message(FATAL_ERROR "no archives under ${DATA_DIR}/obj-sequences: is ../shared/data present?")
+endif()
+file(MAKE_DIRECTORY "${OUT_DIR}")
+foreach(archive ${archives})
+  get_filename_component(stem "${archive}" NAME_WE)
+  set(stamp "${OUT_DIR}/${stem}.unpacked")
+  if(NOT EXISTS "${stamp}")
+    message(STATUS "unpacking ${archive}")
+    execute_process(COMMAND ${CMAKE_COMMAND} -E tar xJf "${archive}"
+                    WORKING_DIRECTORY "${OUT_DIR}" RESULT_VARIABLE rc)
+    if(NOT rc EQUAL 0)
+      message(FATAL_ERROR "could not unpack ${archive}")
+    endif()
+    file(TOUCH "${stamp}")
+  endif()
+endforeach()
