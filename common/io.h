@@ -49,6 +49,8 @@ struct WriteOptions {
 
 // Output format follows the path: "*.pc2" writes a point cache plus "<stem>.obj" for
 // connectivity beside it; anything else is a folder of OBJ frames "frame_0001.obj"...
+// A path ending in the extension of a format without a writer (.md2, .md3, .gltf, .glb,
+// .mocast) is kUnsupported rather than a folder of that name.
 Status write_animation(const Animation& anim, const std::string& path,
                        const WriteOptions& options = {});
 

@@ -1,0 +1,88 @@
+// mocast convert <input> <output>: reads any input format and writes an OBJ frame folder or a
+// .pc2 point cache (plus its connectivity .obj), following common/io.h write_animation().
+#include <chrono>
+#include <cstdio>
+#include <memory>
+
+#include "codec/cli/commands.h"
+#include "codec/cli/input.h"
+#include "common/io.h"
+
+namespace mocast::cli {
+namespace {
+
+struct ConvertOptions {
+  std::string input;
+  std::string output;
+  float fps = 0;  // 0: each format's default
+  ReadOptions read;
+  bool force = false;
+  bool json = false;
+};
+
+const char* output_format_name(const std::string& output) {
+  return detect_format(output) == AnimationFormat::kPc2 ? "pc2" : "obj-sequence";
+}
+
+int run_convert(ConvertOptions opts) {
+  if (opts.fps != 0) {
+    if (!(opts.fps > 0)) return report_error("convert", make_error(ErrorCode::kUsage, "--fps must be positive"));
+    // Baking rate for glTF, and the rate given to formats that carry none (OBJ, PC2).
+    opts.read.gltf_frame_rate = opts.fps;
+    opts.read.default_frame_rate = opts.fps;
+  }
+  const auto start = std::chrono::steady_clock::now();
+  auto anim = load_animation(opts.input, opts.read);
+  if (!anim.ok()) return report_error("convert", anim.status());
+  WriteOptions write;
+  write.overwrite = opts.force;
+  const Status written = write_animation(*anim, opts.output, write);
+  if (!written.ok()) return report_error("convert", written);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  if (opts.json) {
+    nlohmann::json j;
+    j["input"] = opts.input;
+    j["output"] = opts.output;
+    j["input_format"] = anim->source_format;
+    j["output_format"] = output_format_name(opts.output);
+    j["name"] = anim->name;
+    j["vertices"] = anim->num_vertices;
+    j["frames"] = anim->num_frames;
+    j["triangles"] = anim->num_triangles();
+    j["frame_rate"] = anim->frame_rate;
+    j["seconds"] = seconds;
+    std::printf("%s\n", j.dump(2).c_str());
+    return kExitOk;
+  }
+  std::printf("%s (%s '%s', %u vertices, %u frames, %zu triangles, %.3g fps) -> %s (%s) in %.2f s\n",
+              opts.input.c_str(), anim->source_format.c_str(), anim->name.c_str(),
+              anim->num_vertices, anim->num_frames, anim->num_triangles(),
+              double(anim->frame_rate), opts.output.c_str(), output_format_name(opts.output),
+              seconds);
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_convert_command(CLI::App& parent, CommandRunner& run) {
+  auto opts = std::make_shared<ConvertOptions>();
+  CLI::App* sub = parent.add_subcommand(
+      "convert", "Convert an animation to a folder of OBJ frames or a .pc2 point cache");
+  sub->add_option("input", opts->input,
+                  "Input: OBJ folder/pattern, .md2, .md3, .gltf/.glb, .pc2, .mocast, or sample:")
+      ->required();
+  sub->add_option("output", opts->output,
+                  "Output: a .pc2 file (plus <stem>.obj beside it) or a folder of OBJ frames")
+      ->required();
+  sub->add_option("--fps", opts->fps,
+                  "Frames per second: glTF bake rate, and the rate given to OBJ/PC2 input");
+  sub->add_option("--md3-surface", opts->read.md3_surface, "MD3 surface to take (-1 merges all)");
+  sub->add_option("--connectivity", opts->read.connectivity_obj, "OBJ giving the faces of a .pc2");
+  sub->add_flag("--force", opts->force, "Replace an existing output");
+  sub->add_flag("--json", opts->json, "Machine-readable output");
+  sub->callback([&run, opts] { run = [opts] { return run_convert(*opts); }; });
+}
+
+}  // namespace mocast::cli
