@@ -4,6 +4,7 @@
 // be detected without undefined behaviour.
 #pragma once
 
+#include <cassert>
 #include <cstddef>
 #include <cstdint>
 #include <algorithm>
@@ -63,6 +64,149 @@ class BitReader {
   const uint8_t* data_;
   uint64_t size_bits_;
   uint64_t pos_ = 0;
+  bool exhausted_ = false;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Adaptive binary range coder (the LZMA "rc" scheme: 32-bit range, 11-bit probabilities,
+// shift-5 adaptation). Each decision names a context; every context has its own adaptive
+// probability, so callers model their decisions by choosing contexts. Used by the SPIHT and
+// connectivity coders. The encoder drops LZMA's always-zero first byte.
+//
+// Prefix safety: the decoder never reads past its buffer. Past the end it feeds zero bytes and
+// remembers that it did; the first decision that would depend on such a byte sets
+// `exhausted()` and returns 0, so every decision returned while !exhausted() equals the
+// encoder's, and a truncated stream decodes to an exact prefix of the decisions.
+
+class RangeEncoder {
+ public:
+  explicit RangeEncoder(int num_contexts) : probs_(size_t(num_contexts), kProbInit) {}
+  void put_bit(uint32_t bit, int context) {
+    assert(context >= 0 && size_t(context) < probs_.size());
+    uint16_t& p = probs_[size_t(context)];
+    const uint32_t bound = (range_ >> kProbBits) * p;
+    if ((bit & 1u) == 0) {
+      range_ = bound;
+      p = uint16_t(p + ((kProbOne - p) >> kAdaptShift));
+    } else {
+      low_ += bound;
+      range_ -= bound;
+      p = uint16_t(p - (p >> kAdaptShift));
+    }
+    while (range_ < kTop) { range_ <<= 8; shift_low(); }
+    ++decisions_;
+  }
+  // Writes `count` low bits of `value` (MSB first), each with its own fixed 1/2 probability.
+  void put_direct_bits(uint32_t value, int count) {
+    for (int i = count - 1; i >= 0; --i) {
+      range_ >>= 1;
+      if ((value >> i) & 1u) low_ += range_;
+      while (range_ < kTop) { range_ <<= 8; shift_low(); }
+    }
+  }
+  uint64_t decisions() const { return decisions_; }
+  // Bytes so far plus the flush; an estimate of the final size.
+  size_t size_estimate() const { return bytes_.size() + size_t(cache_size_) + 4; }
+  // Flushes the coder state (4 bytes at most beyond the data) and returns the stream.
+  // No decision may be coded after finish().
+  std::vector<uint8_t> finish() {
+    for (int i = 0; i < 5; ++i) shift_low();
+    return std::move(bytes_);
+  }
+
+  static constexpr int kProbBits = 11;
+  static constexpr uint32_t kProbOne = 1u << kProbBits;
+  static constexpr uint16_t kProbInit = uint16_t(kProbOne / 2);
+  static constexpr int kAdaptShift = 5;
+  static constexpr uint32_t kTop = 1u << 24;
+
+ private:
+  void emit(uint8_t byte) {
+    if (skip_first_) { skip_first_ = false; return; }  // always 0: the decoder knows it
+    bytes_.push_back(byte);
+  }
+  void shift_low() {
+    if (uint32_t(low_) < 0xFF000000u || (low_ >> 32) != 0) {
+      const uint8_t carry = uint8_t(low_ >> 32);
+      uint8_t temp = cache_;
+      do {
+        emit(uint8_t(temp + carry));
+        temp = 0xFF;
+      } while (--cache_size_ != 0);
+      cache_ = uint8_t(low_ >> 24);
+    }
+    ++cache_size_;
+    low_ = (low_ & 0x00FFFFFFu) << 8;
+  }
+
+  std::vector<uint16_t> probs_;
+  std::vector<uint8_t> bytes_;
+  uint64_t low_ = 0;
+  uint32_t range_ = 0xFFFFFFFFu;
+  uint8_t cache_ = 0;
+  uint64_t cache_size_ = 1;
+  uint64_t decisions_ = 0;
+  bool skip_first_ = true;
+};
+
+class RangeDecoder {
+ public:
+  // `data` must outlive the decoder. num_contexts must match the encoder's.
+  RangeDecoder(const uint8_t* data, size_t size, int num_contexts)
+      : probs_(size_t(num_contexts), RangeEncoder::kProbInit), data_(data), size_(size) {
+    for (int i = 0; i < 4; ++i) code_ = (code_ << 8) | next_byte();
+  }
+  uint32_t get_bit(int context) {
+    assert(context >= 0 && size_t(context) < probs_.size());
+    if (past_end_) { exhausted_ = true; return 0; }
+    uint16_t& p = probs_[size_t(context)];
+    const uint32_t bound = (range_ >> RangeEncoder::kProbBits) * p;
+    uint32_t bit;
+    if (code_ < bound) {
+      range_ = bound;
+      p = uint16_t(p + ((RangeEncoder::kProbOne - p) >> RangeEncoder::kAdaptShift));
+      bit = 0;
+    } else {
+      code_ -= bound;
+      range_ -= bound;
+      p = uint16_t(p - (p >> RangeEncoder::kAdaptShift));
+      bit = 1;
+    }
+    normalize();
+    return bit;
+  }
+  uint32_t get_direct_bits(int count) {
+    uint32_t v = 0;
+    for (int i = 0; i < count; ++i) {
+      if (past_end_) { exhausted_ = true; return 0; }
+      range_ >>= 1;
+      uint32_t bit = 0;
+      if (code_ >= range_) { code_ -= range_; bit = 1; }
+      v = (v << 1) | bit;
+      normalize();
+    }
+    return v;
+  }
+  bool exhausted() const { return exhausted_; }
+  // Bytes consumed so far (including the 4 bytes of look-ahead).
+  size_t position() const { return pos_; }
+
+ private:
+  void normalize() {
+    while (range_ < RangeEncoder::kTop) { range_ <<= 8; code_ = (code_ << 8) | next_byte(); }
+  }
+  uint32_t next_byte() {
+    if (pos_ >= size_) { past_end_ = true; ++pos_; return 0; }
+    return data_[pos_++];
+  }
+
+  std::vector<uint16_t> probs_;
+  const uint8_t* data_;
+  size_t size_;
+  size_t pos_ = 0;
+  uint32_t range_ = 0xFFFFFFFFu;
+  uint32_t code_ = 0;
+  bool past_end_ = false;
   bool exhausted_ = false;
 };
 

@@ -1,0 +1,293 @@
+// Connectivity coder: lossless round trips on awkward synthetic meshes (several components,
+// bowtie vertex, non-manifold edge, holes, duplicates, degenerate triangles, unreferenced
+// vertices) and on the shared real meshes, with their rates; truncated and garbage streams must
+// fail cleanly.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "codec/connectivity.h"
+
+using namespace mocast;
+
+namespace {
+
+using Tri = std::array<uint32_t, 3>;
+
+// Rotates each triangle so its smallest index comes first (keeps the cyclic orientation), then
+// sorts: equal results mean equal multisets of oriented triangles.
+std::vector<Tri> canonical(const std::vector<uint32_t>& t) {
+  std::vector<Tri> out;
+  for (size_t k = 0; k + 2 < t.size(); k += 3) {
+    Tri x = {t[k], t[k + 1], t[k + 2]};
+    while (x[0] > x[1] || x[0] > x[2]) x = {x[1], x[2], x[0]};
+    out.push_back(x);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// Encodes, checks the permutation, decodes, checks the triangles; returns the encoded size.
+size_t round_trip(const std::vector<uint32_t>& triangles, uint32_t num_vertices) {
+  const ConnectivityEncoding enc = encode_connectivity(triangles, num_vertices);
+  REQUIRE(enc.new_to_old.size() == num_vertices);
+  std::vector<uint32_t> sorted = enc.new_to_old;
+  std::sort(sorted.begin(), sorted.end());
+  for (uint32_t v = 0; v < num_vertices; ++v) REQUIRE(sorted[v] == v);
+  auto dec = decode_connectivity(enc.bytes.data(), enc.bytes.size(), num_vertices, uint32_t(triangles.size() / 3));
+  INFO(dec.status().to_string());
+  REQUIRE(dec.ok());
+  REQUIRE(dec->num_vertices == num_vertices);
+  std::vector<uint32_t> mapped;
+  for (uint32_t v : dec->triangles) {
+    REQUIRE(v < num_vertices);
+    mapped.push_back(enc.new_to_old[v]);
+  }
+  REQUIRE(canonical(mapped) == canonical(triangles));
+  // Deterministic.
+  REQUIRE(encode_connectivity(triangles, num_vertices).bytes == enc.bytes);
+  return enc.bytes.size();
+}
+
+struct Mesh {
+  uint32_t vertices = 0;
+  std::vector<uint32_t> triangles;
+};
+
+// Minimal OBJ reader: counts `v` lines, reads `f` lines as triangle fans (1-based, "a/b/c" ok).
+Mesh load_obj(const std::string& path) {
+  Mesh m;
+  std::ifstream in(path);
+  REQUIRE(in.good());
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.size() > 1 && line[0] == 'v' && line[1] == ' ') ++m.vertices;
+    if (line.size() > 1 && line[0] == 'f' && line[1] == ' ') {
+      std::istringstream s(line.substr(2));
+      std::vector<uint32_t> face;
+      std::string tok;
+      while (s >> tok) face.push_back(uint32_t(std::stoul(tok.substr(0, tok.find('/')))) - 1);
+      for (size_t k = 1; k + 1 < face.size(); ++k) m.triangles.insert(m.triangles.end(), {face[0], face[k], face[k + 1]});
+    }
+  }
+  return m;
+}
+
+// MD2: header of 17 int32, triangles of 6 uint16 (3 vertex, 3 texture indices) at ofs_tris.
+bool load_md2(const std::string& path, Mesh* m) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in.good()) return false;
+  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (bytes.size() < 68) return false;
+  auto i32 = [&](size_t off) { int32_t v; std::memcpy(&v, bytes.data() + off, 4); return v; };
+  const int32_t num_xyz = i32(6 * 4), num_tris = i32(8 * 4), ofs_tris = i32(13 * 4);
+  if (num_xyz <= 0 || num_tris <= 0 || size_t(ofs_tris) + size_t(num_tris) * 12 > bytes.size()) return false;
+  m->vertices = uint32_t(num_xyz);
+  for (int32_t t = 0; t < num_tris; ++t) {
+    for (int k = 0; k < 3; ++k) {
+      uint16_t v;
+      std::memcpy(&v, bytes.data() + size_t(ofs_tris) + size_t(t) * 12 + size_t(k) * 2, 2);
+      if (v >= num_xyz) return false;
+      m->triangles.push_back(v);
+    }
+  }
+  return true;
+}
+
+// A w x h grid of quads split into triangles (a disc with one boundary loop).
+Mesh grid(uint32_t w, uint32_t h) {
+  Mesh m;
+  m.vertices = (w + 1) * (h + 1);
+  for (uint32_t y = 0; y < h; ++y)
+    for (uint32_t x = 0; x < w; ++x) {
+      const uint32_t a = y * (w + 1) + x, b = a + 1, c = a + w + 1, d = c + 1;
+      m.triangles.insert(m.triangles.end(), {a, b, d, a, d, c});
+    }
+  return m;
+}
+
+// A torus of u x v quads (closed, genus 1: exercises the M symbol).
+Mesh torus(uint32_t u, uint32_t v) {
+  Mesh m;
+  m.vertices = u * v;
+  for (uint32_t i = 0; i < u; ++i)
+    for (uint32_t j = 0; j < v; ++j) {
+      const uint32_t a = i * v + j, b = ((i + 1) % u) * v + j, c = i * v + (j + 1) % v, d = ((i + 1) % u) * v + (j + 1) % v;
+      m.triangles.insert(m.triangles.end(), {a, b, d, a, d, c});
+    }
+  return m;
+}
+
+void expect_clean_failure_or_success(const std::vector<uint8_t>& bytes, uint32_t max_v, uint32_t max_t) {
+  auto dec = decode_connectivity(bytes.data(), bytes.size(), max_v, max_t);
+  if (dec.ok()) {
+    CHECK(dec->num_vertices <= max_v);
+    CHECK(dec->triangles.size() / 3 <= max_t);
+    for (uint32_t v : dec->triangles) REQUIRE(v < dec->num_vertices);
+  } else {
+    const ErrorCode c = dec.status().code();
+    CHECK((c == ErrorCode::kCorrupt || c == ErrorCode::kTruncated || c == ErrorCode::kLimit || c == ErrorCode::kVersion));
+    CHECK_FALSE(dec.status().message().empty());
+  }
+}
+
+}  // namespace
+
+TEST_CASE("connectivity: small and awkward meshes round trip", "[connectivity]") {
+  SECTION("empty") { round_trip({}, 0); round_trip({}, 5); }
+  SECTION("single triangle") { round_trip({0, 1, 2}, 3); }
+  SECTION("two separate triangles") { round_trip({0, 1, 2, 3, 4, 5}, 6); }
+  SECTION("closed tetrahedron") { round_trip({0, 2, 1, 0, 1, 3, 1, 2, 3, 0, 3, 2}, 4); }
+  SECTION("bowtie vertex") { round_trip({0, 1, 2, 0, 3, 4}, 5); }
+  SECTION("non-manifold edge shared by three triangles") { round_trip({0, 1, 2, 1, 0, 3, 0, 1, 4}, 5); }
+  SECTION("inconsistent orientation") { round_trip({0, 1, 2, 0, 1, 3}, 4); }
+  SECTION("duplicate and degenerate triangles") { round_trip({0, 1, 2, 0, 1, 2, 1, 2, 0, 2, 1, 0, 3, 3, 1, 4, 4, 4}, 5); }
+  SECTION("unreferenced vertices") {
+    const std::vector<uint32_t> t = {2, 5, 7, 7, 5, 9};
+    round_trip(t, 12);
+    const ConnectivityEncoding enc = encode_connectivity(t, 12);
+    // Unreferenced vertices come last, ascending.
+    CHECK(std::vector<uint32_t>(enc.new_to_old.begin() + 4, enc.new_to_old.end()) ==
+          std::vector<uint32_t>({0, 1, 3, 4, 6, 8, 10, 11}));
+  }
+  SECTION("grid with a hole") {
+    Mesh m = grid(6, 6);
+    std::vector<uint32_t> holed;
+    for (size_t k = 0; k < m.triangles.size(); k += 3)
+      if (k / 6 != 14 && k / 6 != 15 && k / 6 != 21) holed.insert(holed.end(), m.triangles.begin() + long(k), m.triangles.begin() + long(k) + 3);
+    round_trip(holed, m.vertices);
+  }
+  SECTION("open grid") { round_trip(grid(10, 7).triangles, grid(10, 7).vertices); }
+  SECTION("torus (handle)") { const Mesh m = torus(12, 9); round_trip(m.triangles, m.vertices); }
+  SECTION("two tori sharing a vertex, plus a stray triangle") {
+    Mesh a = torus(6, 5);
+    Mesh b = torus(7, 4);
+    std::vector<uint32_t> t = a.triangles;
+    for (uint32_t v : b.triangles) t.push_back(v == 0 ? 0 : v + a.vertices);  // vertex 0 shared
+    t.insert(t.end(), {1, 2, a.vertices + b.vertices});
+    round_trip(t, a.vertices + b.vertices + 2);
+  }
+  SECTION("random triangle soup") {
+    std::mt19937 rng(7);
+    for (int trial = 0; trial < 30; ++trial) {
+      const uint32_t n = 3 + rng() % 20;
+      std::vector<uint32_t> t(3 * (1 + rng() % 40));
+      for (auto& v : t) v = rng() % n;
+      round_trip(t, n);
+    }
+  }
+  SECTION("randomly damaged grid (holes, flips, duplicates)") {
+    std::mt19937 rng(11);
+    for (int trial = 0; trial < 30; ++trial) {
+      const Mesh m = grid(8, 8);
+      std::vector<uint32_t> t;
+      for (size_t k = 0; k < m.triangles.size(); k += 3) {
+        const uint32_t r = rng() % 10;
+        if (r == 0) continue;  // hole
+        Tri x = {m.triangles[k], m.triangles[k + 1], m.triangles[k + 2]};
+        if (r == 1) std::swap(x[0], x[1]);  // flipped
+        t.insert(t.end(), x.begin(), x.end());
+        if (r == 2) t.insert(t.end(), x.begin(), x.end());  // duplicate
+      }
+      round_trip(t, m.vertices + 3);
+    }
+  }
+}
+
+namespace {
+// Exercises every stream feature: a handle (M), splits (S), holes (dummy vertices), a bowtie
+// (repeated vertex), fallback triangles and unreferenced vertices.
+Mesh feature_mesh() {
+  Mesh m = torus(8, 6);
+  const Mesh g = grid(5, 4);
+  for (size_t k = 0; k < g.triangles.size(); ++k)
+    if (k / 3 != 7) m.triangles.push_back(g.triangles[k] == 0 ? 0 : g.triangles[k] + m.vertices);  // bowtie at 0
+  m.vertices += g.vertices;
+  m.triangles.insert(m.triangles.end(), {1, 2, 3, 1, 2, 3, 5, 5, 6});  // duplicate, degenerate
+  m.vertices += 2;
+  return m;
+}
+}  // namespace
+
+TEST_CASE("connectivity: truncated and garbage streams fail cleanly", "[connectivity]") {
+  const Mesh fm = feature_mesh();
+  round_trip(fm.triangles, fm.vertices);
+  const std::vector<uint32_t>& t = fm.triangles;
+  const uint32_t num_vertices = fm.vertices;
+  const ConnectivityEncoding enc = encode_connectivity(t, num_vertices);
+  const uint32_t max_t = uint32_t(t.size() / 3);
+  for (size_t len = 0; len < enc.bytes.size(); ++len) {
+    const std::vector<uint8_t> prefix(enc.bytes.begin(), enc.bytes.begin() + long(len));
+    auto dec = decode_connectivity(prefix.data(), prefix.size(), num_vertices, max_t);
+    CHECK_FALSE(dec.ok());
+    expect_clean_failure_or_success(prefix, num_vertices, max_t);
+  }
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 6000; ++trial) {
+    std::vector<uint8_t> bytes = enc.bytes;
+    if (trial % 3 == 0) {
+      for (auto& b : bytes) b = uint8_t(rng());
+    } else if (trial % 3 == 1) {
+      for (size_t k = 16; k < bytes.size(); ++k) bytes[k] = uint8_t(rng());  // valid header, garbage body
+    } else {
+      bytes[rng() % bytes.size()] ^= uint8_t(1u << (rng() % 8));  // one flipped bit
+    }
+    expect_clean_failure_or_success(bytes, num_vertices, max_t);
+  }
+  // Limits are enforced.
+  auto limited = decode_connectivity(enc.bytes.data(), enc.bytes.size(), num_vertices - 1, max_t);
+  CHECK(limited.status().code() == ErrorCode::kLimit);
+  limited = decode_connectivity(enc.bytes.data(), enc.bytes.size(), num_vertices, 3);
+  CHECK(limited.status().code() == ErrorCode::kLimit);
+}
+
+TEST_CASE("connectivity: shared meshes round trip under 3 bits per triangle", "[connectivity][data]") {
+  struct Case { const char* name; const char* path; double max_bpt; };
+  const Case cases[] = {
+      {"cow", "/pcow/1.obj", 3.0},
+      {"chicken", "/chickenCrossing/1.obj", 3.0},
+      {"dance", "/pdance/1.obj", 3.0},
+      {"horse-gallop", "/horse-gallop/0001.obj", 3.0},
+      {"samba", "/samba/mesh_0000.obj", 3.0},
+  };
+  for (const Case& c : cases) {
+    const Mesh m = load_obj(std::string(MOCAST_TEST_DATA_DIR) + c.path);
+    REQUIRE(!m.triangles.empty());
+    const size_t bytes = round_trip(m.triangles, m.vertices);
+    const double tris = double(m.triangles.size() / 3);
+    const double bpt = 8.0 * double(bytes) / tris;
+    std::printf("connectivity %-13s %6.0f triangles %6u vertices: %6zu bytes, %.3f bits/triangle\n", c.name, tris,
+                m.vertices, bytes, bpt);
+    CHECK(bpt <= c.max_bpt);
+    if (std::string(c.name) == "dance") {
+      const auto t0 = std::chrono::steady_clock::now();
+      const ConnectivityEncoding enc = encode_connectivity(m.triangles, m.vertices);
+      const auto dec = decode_connectivity(enc.bytes.data(), enc.bytes.size(), m.vertices, uint32_t(tris));
+      const double ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      REQUIRE(dec.ok());
+      std::printf("connectivity dance encode+decode: %.1f ms\n", ms);
+    }
+  }
+}
+
+TEST_CASE("connectivity: MD2 meshes (non-manifold, several parts) round trip", "[connectivity][data]") {
+  for (const char* name : {"/md2/faerie.md2", "/md2/sydney.md2"}) {
+    Mesh m;
+    if (!load_md2(std::string(MOCAST_DATA_DIR) + name, &m)) {
+      WARN("skipping unreadable " << name);
+      continue;
+    }
+    const size_t bytes = round_trip(m.triangles, m.vertices);
+    std::printf("connectivity %-13s %6zu triangles %6u vertices: %6zu bytes, %.3f bits/triangle\n", name,
+                m.triangles.size() / 3, m.vertices, bytes, 8.0 * double(bytes) / double(m.triangles.size() / 3));
+  }
+}

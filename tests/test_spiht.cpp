@@ -1,0 +1,332 @@
+// SPIHT block coder: lossless round trips, per-plane error bounds, prefix safety for the raw and
+// arithmetic forms, determinism, edge sizes, and the measurements behind the design choices
+// (shared-vector vs per-channel significance, arithmetic coder gain, throughput).
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include "codec/spiht.h"
+
+using namespace mocast;
+
+namespace {
+
+enum class Form { kRaw, kArith };
+
+struct Encoded {
+  std::vector<uint8_t> bytes;
+  uint64_t decisions = 0;
+};
+
+// Codes planes top..0 of a block in one stream.
+Encoded encode_block(const std::vector<int32_t>& coeffs, int channels, int top, Form form,
+                     SpihtCoefficientMode mode = SpihtCoefficientMode::kSharedVector) {
+  const uint32_t n = uint32_t(coeffs.size() / size_t(channels));
+  SpihtEncoder enc(coeffs.data(), n, channels, mode);
+  Encoded out;
+  if (form == Form::kRaw) {
+    BitWriter w;
+    RawBitSink sink{&w};
+    for (int p = top; p >= 0; --p) enc.encode_plane(p, sink);
+    out.decisions = w.bit_count();
+    out.bytes = w.finish();
+  } else {
+    RangeEncoder rc(kSpihtContextCount);
+    for (int p = top; p >= 0; --p) enc.encode_plane(p, rc);
+    out.decisions = rc.decisions();
+    out.bytes = rc.finish();
+  }
+  return out;
+}
+
+// Decodes planes top..0 (stopping when the source runs out); returns the reconstruction.
+std::vector<int32_t> decode_block(const uint8_t* data, size_t size, uint32_t n, int channels, int top,
+                                  Form form, SpihtCoefficientMode mode = SpihtCoefficientMode::kSharedVector,
+                                  uint32_t* significant = nullptr) {
+  SpihtDecoder dec(n, channels, mode);
+  if (form == Form::kRaw) {
+    BitReader r(data, size);
+    RawBitSource src{&r};
+    for (int p = top; p >= 0; --p)
+      if (!dec.decode_plane(p, src)) break;
+  } else {
+    RangeDecoder rc(data, size, kSpihtContextCount);
+    for (int p = top; p >= 0; --p)
+      if (!dec.decode_plane(p, rc)) break;
+  }
+  std::vector<int32_t> rec(size_t(n) * size_t(channels));
+  dec.reconstruct(rec.data());
+  if (significant) *significant = dec.significant_count();
+  return rec;
+}
+
+// Quantised synthetic GFT-like spectrum: channel values ~ N(0, (s / (1 + i))^2).
+std::vector<int32_t> synthetic_spectrum(uint32_t n, int channels, double s, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  std::vector<int32_t> v(size_t(n) * size_t(channels));
+  for (uint32_t i = 0; i < n; ++i)
+    for (int c = 0; c < channels; ++c)
+      v[size_t(i) * size_t(channels) + size_t(c)] = int32_t(std::lround(normal(rng) * s / (1.0 + i)));
+  return v;
+}
+
+std::vector<int32_t> random_block(uint32_t n, int channels, int32_t range, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int32_t> dist(-range, range);
+  std::vector<int32_t> v(size_t(n) * size_t(channels));
+  for (auto& x : v) x = dist(rng);
+  return v;
+}
+
+double squared_error(const std::vector<int32_t>& a, const std::vector<int32_t>& b) {
+  double e = 0;
+  for (size_t k = 0; k < a.size(); ++k) {
+    const double d = double(a[k]) - double(b[k]);
+    e += d * d;
+  }
+  return e;
+}
+
+// A prefix reconstruction is consistent with the truth: never the wrong sign, and a
+// significant value is at most 1.5x its true magnitude (midpoint of [m, 2m)).
+void check_consistent_prefix(const std::vector<int32_t>& truth, const std::vector<int32_t>& rec) {
+  for (size_t k = 0; k < truth.size(); ++k) {
+    const double t = truth[k], r = rec[k];
+    REQUIRE(t * r >= 0);
+    REQUIRE(std::fabs(r) <= 1.5 * std::fabs(t));
+  }
+}
+
+}  // namespace
+
+TEST_CASE("spiht top plane", "[spiht]") {
+  std::vector<int32_t> v = {0, 0, 0, 0};
+  CHECK(spiht_top_plane(v.data(), 4, 1) == -1);
+  v[2] = -1;
+  CHECK(spiht_top_plane(v.data(), 4, 1) == 0);
+  v[3] = 5;
+  CHECK(spiht_top_plane(v.data(), 2, 2) == 2);
+  v[0] = INT32_MIN;
+  CHECK(spiht_top_plane(v.data(), 4, 1) == 31);
+}
+
+TEST_CASE("spiht lossless round trip, both forms, modes and channel counts", "[spiht]") {
+  for (Form form : {Form::kRaw, Form::kArith}) {
+    for (auto mode : {SpihtCoefficientMode::kSharedVector, SpihtCoefficientMode::kPerChannel}) {
+      for (int channels : {1, 3}) {
+        for (uint32_t n : {1u, 2u, 3u, 4u, 5u, 7u, 8u, 9u, 31u, 100u, 1023u, 2000u}) {
+          for (int kind = 0; kind < 2; ++kind) {
+            const auto v = kind == 0 ? synthetic_spectrum(n, channels, 5000.0, n * 7 + uint32_t(channels))
+                                     : random_block(n, channels, 70000, n + 13u);
+            const int top = spiht_top_plane(v.data(), n, channels);
+            const auto enc = encode_block(v, channels, top, form, mode);
+            uint32_t sig = 0;
+            const auto rec = decode_block(enc.bytes.data(), enc.bytes.size(), n, channels, top, form, mode, &sig);
+            INFO("n=" << n << " C=" << channels << " kind=" << kind << " form=" << int(form));
+            REQUIRE(rec == v);
+            uint32_t nonzero = 0;
+            for (uint32_t i = 0; i < n; ++i) {
+              bool any = false;
+              for (int c = 0; c < channels; ++c) any |= v[size_t(i) * size_t(channels) + size_t(c)] != 0;
+              nonzero += any;
+            }
+            CHECK(sig == nonzero);
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST_CASE("spiht negative values and extremes", "[spiht]") {
+  std::vector<int32_t> v = {-1, -2, -3, INT32_MIN, INT32_MAX, -7, 0, 1, -65536};
+  for (Form form : {Form::kRaw, Form::kArith}) {
+    for (int channels : {1, 3}) {
+      const uint32_t n = uint32_t(v.size()) / uint32_t(channels);
+      const int top = spiht_top_plane(v.data(), n, channels);
+      CHECK(top == 31);
+      const auto enc = encode_block(v, channels, top, form);
+      CHECK(decode_block(enc.bytes.data(), enc.bytes.size(), n, channels, top, form) == v);
+    }
+  }
+}
+
+TEST_CASE("spiht error bound after each plane and non-increasing error", "[spiht]") {
+  const int channels = 3;
+  const uint32_t n = 1500;
+  const auto v = synthetic_spectrum(n, channels, 20000.0, 42);
+  const int top = spiht_top_plane(v.data(), n, channels);
+  SpihtEncoder enc(v.data(), n, channels);
+  SpihtDecoder dec(n, channels);
+  RangeEncoder rc(kSpihtContextCount);
+  // Encode everything first, then decode plane by plane from the finished stream.
+  for (int p = top; p >= 0; --p) enc.encode_plane(p, rc);
+  const auto bytes = rc.finish();
+  RangeDecoder in(bytes.data(), bytes.size(), kSpihtContextCount);
+  std::vector<int32_t> rec(v.size());
+  double previous = squared_error(v, std::vector<int32_t>(v.size(), 0));
+  for (int p = top; p >= 0; --p) {
+    REQUIRE(dec.decode_plane(p, in));
+    dec.reconstruct(rec.data());
+    for (size_t k = 0; k < v.size(); ++k) REQUIRE(std::fabs(double(v[k]) - double(rec[k])) < std::ldexp(1.0, p));
+    const double err = squared_error(v, rec);
+    CHECK(err <= previous);
+    previous = err;
+  }
+  CHECK(previous == 0.0);
+  CHECK_FALSE(in.exhausted());
+}
+
+TEST_CASE("spiht leading empty planes are cheap and decode", "[spiht]") {
+  const auto v = synthetic_spectrum(64, 3, 100.0, 3);
+  const int top = spiht_top_plane(v.data(), 64, 3);
+  for (Form form : {Form::kRaw, Form::kArith}) {
+    const auto a = encode_block(v, 3, top, form);
+    const auto b = encode_block(v, 3, top + 5, form);
+    CHECK(b.decisions == a.decisions + 5 * 3);  // three root entries: LIP {0, 1} and the set D(1)
+    CHECK(decode_block(b.bytes.data(), b.bytes.size(), 64, 3, top + 5, form) == v);
+  }
+}
+
+TEST_CASE("spiht all-zero block", "[spiht]") {
+  std::vector<int32_t> v(30 * 3, 0);
+  CHECK(spiht_top_plane(v.data(), 30, 3) == -1);
+  for (Form form : {Form::kRaw, Form::kArith}) {
+    const auto enc = encode_block(v, 3, 4, form);
+    CHECK(enc.decisions == 5 * 3);
+    uint32_t sig = 99;
+    CHECK(decode_block(enc.bytes.data(), enc.bytes.size(), 30, 3, 4, form, SpihtCoefficientMode::kSharedVector, &sig) == v);
+    CHECK(sig == 0);
+    // Nothing coded at all (top plane -1): the decoder reconstructs zeros.
+    const auto none = encode_block(v, 3, -1, form);
+    CHECK(decode_block(none.bytes.data(), none.bytes.size(), 30, 3, -1, form) == v);
+  }
+}
+
+TEST_CASE("spiht every prefix decodes to a consistent coarser block", "[spiht]") {
+  for (int channels : {1, 3}) {
+    const uint32_t n = 23;
+    const auto v = synthetic_spectrum(n, channels, 3000.0, 11u + uint32_t(channels));
+    const int top = spiht_top_plane(v.data(), n, channels);
+    // Arithmetic form: every byte prefix.
+    const auto arith = encode_block(v, channels, top, Form::kArith);
+    uint32_t last_sig = 0;
+    for (size_t len = 0; len <= arith.bytes.size(); ++len) {
+      std::vector<uint8_t> prefix(arith.bytes.begin(), arith.bytes.begin() + long(len));  // exact size for ASan
+      uint32_t sig = 0;
+      const auto rec = decode_block(prefix.data(), prefix.size(), n, channels, top, Form::kArith,
+                                    SpihtCoefficientMode::kSharedVector, &sig);
+      check_consistent_prefix(v, rec);
+      CHECK(sig >= last_sig);
+      last_sig = sig;
+      if (len == arith.bytes.size()) CHECK(rec == v);
+    }
+    // Raw form: every bit prefix.
+    const auto raw = encode_block(v, channels, top, Form::kRaw);
+    for (uint64_t bits = 0; bits <= raw.decisions; ++bits) {
+      std::vector<uint8_t> prefix(raw.bytes.begin(), raw.bytes.begin() + long((bits + 7) / 8));
+      SpihtDecoder dec(n, channels);
+      BitReader r(prefix.data(), prefix.size(), 0, bits);
+      RawBitSource src{&r};
+      for (int p = top; p >= 0; --p)
+        if (!dec.decode_plane(p, src)) break;
+      std::vector<int32_t> rec(v.size());
+      dec.reconstruct(rec.data());
+      check_consistent_prefix(v, rec);
+      if (bits == raw.decisions) CHECK(rec == v);
+    }
+  }
+}
+
+TEST_CASE("spiht decoding stops for good after running out", "[spiht]") {
+  const auto v = synthetic_spectrum(40, 3, 1000.0, 5);
+  const int top = spiht_top_plane(v.data(), 40, 3);
+  const auto enc = encode_block(v, 3, top, Form::kRaw);
+  BitReader r(enc.bytes.data(), enc.bytes.size(), 0, enc.decisions / 2);
+  RawBitSource src{&r};
+  SpihtDecoder dec(40, 3);
+  int p = top;
+  while (p >= 0 && dec.decode_plane(p, src)) --p;
+  REQUIRE(p >= 0);
+  CHECK_FALSE(dec.decode_plane(p > 0 ? p - 1 : 0, src));
+}
+
+TEST_CASE("spiht encoding is deterministic", "[spiht]") {
+  const auto v = synthetic_spectrum(777, 3, 9000.0, 77);
+  const int top = spiht_top_plane(v.data(), 777, 3);
+  for (Form form : {Form::kRaw, Form::kArith}) {
+    CHECK(encode_block(v, 3, top, form).bytes == encode_block(v, 3, top, form).bytes);
+  }
+}
+
+namespace {
+// Bits to code planes top..stop of `blocks` synthetic blocks, per [mode][form].
+struct Measured { uint64_t bits[2][2] = {}; double values = 0; };
+Measured measure(double scale, int planes_below_top, uint32_t n, int blocks) {
+  // One range coder spans all blocks (contexts keep learning, one flush), as a container that
+  // interleaves many blocks in one stream would use it.
+  Measured m;
+  RangeEncoder rc[2] = {RangeEncoder(kSpihtContextCount), RangeEncoder(kSpihtContextCount)};
+  for (int b = 0; b < blocks; ++b) {
+    const auto v = synthetic_spectrum(n, 3, scale, 1000u + uint32_t(b));
+    const int top = spiht_top_plane(v.data(), n, 3);
+    const int stop = planes_below_top < 0 ? 0 : std::max(0, top - planes_below_top);
+    for (int mode = 0; mode < 2; ++mode) {
+      SpihtEncoder enc(v.data(), n, 3, SpihtCoefficientMode(mode));
+      SpihtEncoder enc2(v.data(), n, 3, SpihtCoefficientMode(mode));
+      BitWriter w;
+      RawBitSink sink{&w};
+      for (int p = top; p >= stop; --p) { enc.encode_plane(p, sink); enc2.encode_plane(p, rc[mode]); }
+      m.bits[mode][0] += w.bit_count();
+    }
+  }
+  for (int mode = 0; mode < 2; ++mode) m.bits[mode][1] = rc[mode].finish().size() * 8;
+  m.values = double(blocks) * n * 3;
+  return m;
+}
+}  // namespace
+
+TEST_CASE("spiht measurements: modes, arithmetic gain, throughput", "[spiht][measure]") {
+  // Same planes coded means the same reconstruction in both modes, so bits compare directly.
+  std::printf("spiht bits/value, N(0,(s/(1+i))^2) per channel, n=1000, C=3, 10 blocks in one stream\n");
+  std::printf("  %-8s %-10s %-22s %-22s\n", "s", "planes", "shared raw/arith", "per-channel raw/arith");
+  uint64_t total[2][2] = {};
+  for (double scale : {300.0, 3000.0, 30000.0}) {
+    for (int below : {4, 8, -1}) {
+      const Measured m = measure(scale, below, 1000, 10);
+      std::printf("  %-8.0f %-10s %.4f / %.4f (%4.1f%%)  %.4f / %.4f (%4.1f%%)\n", scale,
+                  below < 0 ? "all" : (below == 4 ? "top..-4" : "top..-8"), m.bits[0][0] / m.values,
+                  m.bits[0][1] / m.values, 100.0 * (1.0 - double(m.bits[0][1]) / double(m.bits[0][0])),
+                  m.bits[1][0] / m.values, m.bits[1][1] / m.values,
+                  100.0 * (1.0 - double(m.bits[1][1]) / double(m.bits[1][0])));
+      for (int a = 0; a < 2; ++a)
+        for (int b = 0; b < 2; ++b) total[a][b] += m.bits[a][b];
+    }
+  }
+  // The default mode must be the cheaper one overall in both forms, and arithmetic coding
+  // must pay for itself.
+  CHECK(total[0][0] <= total[1][0]);
+  CHECK(total[0][1] <= total[1][1]);
+  CHECK(total[0][1] < total[0][0]);
+
+  // Throughput of the arithmetic form (encode + decode), counted in coded decisions.
+  uint64_t decisions = 0;
+  double seconds = 0;
+  for (int b = 0; b < 20; ++b) {
+    const auto v = synthetic_spectrum(2000, 3, 8000.0, 500u + uint32_t(b));
+    const int top = spiht_top_plane(v.data(), 2000, 3);
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto enc = encode_block(v, 3, top, Form::kArith);
+    const auto rec = decode_block(enc.bytes.data(), enc.bytes.size(), 2000, 3, top, Form::kArith);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    decisions += 2 * enc.decisions;
+    REQUIRE(rec == v);
+  }
+  std::printf("  arith encode+decode: %.1f M decisions/s\n", double(decisions) / seconds / 1e6);
+}
