@@ -4,6 +4,9 @@
 
 #include "codec/cli/commands.h"
 #include "codec/cli/input.h"
+#include "codec/decoder.h"
+#include "codec/format_version.h"
+#include "common/metrics.h"
 
 namespace mocast::cli {
 namespace {
@@ -14,7 +17,67 @@ struct InfoOptions {
   ReadOptions read;
 };
 
+// An encoded file: header, sections, the rate-distortion table.
+int run_info_encoded(const InfoOptions& opts) {
+  auto file = read_file_bytes(opts.input);
+  if (!file.ok()) return report_error("info", file.status());
+  ProgressiveDecoder decoder;
+  if (Status s = decoder.open(file->data(), file->size()); !s.ok()) return report_error("info", s.with_context(opts.input));
+  const StreamHeader& h = decoder.header();
+  const ContainerIndex& index = decoder.index();
+  const auto& rd = decoder.rd_table();
+  if (opts.json) {
+    nlohmann::json j;
+    j["input"] = opts.input;
+    j["format"] = "mocast";
+    j["format_version"] = std::to_string(index.major) + "." + std::to_string(index.minor);
+    j["name"] = h.name;
+    j["vertices"] = h.num_vertices;
+    j["frames"] = h.num_frames;
+    j["triangles"] = h.num_triangles;
+    j["frame_rate"] = h.frame_rate;
+    j["clusters"] = h.clusters;
+    j["segments"] = decoder.layout().segments.size();
+    j["step"] = h.step;
+    j["bytes"] = file->size();
+    j["base_bytes"] = index.base_end;
+    j["bpvf"] = bits_per_vertex_frame(file->size(), h.num_vertices, h.num_frames);
+    for (const SectionEntry& e : index.sections) {
+      j["sections"].push_back({{"type", section_name(e.type)}, {"offset", e.offset}, {"length", e.length}});
+    }
+    for (const RdEntry& e : rd) {
+      j["rd_table"].push_back({{"end_byte", e.end_byte},
+                               {"bpvf", bits_per_vertex_frame(e.end_byte, h.num_vertices, h.num_frames)},
+                               {"significant_fraction", e.significant_fraction},
+                               {"kg_error_percent", e.kg_error}});
+    }
+    std::printf("%s\n", j.dump(2).c_str());
+    return kExitOk;
+  }
+  std::printf("%s: mocast format %u.%u, '%s', %u vertices, %u frames, %u triangles, %.3g fps\n", opts.input.c_str(),
+              index.major, index.minor, h.name.c_str(), h.num_vertices, h.num_frames, h.num_triangles,
+              double(h.frame_rate));
+  std::printf("%u clusters, %zu segments, step %.4g, %zu bytes (%.4f bpvf), base packet %llu bytes\n", h.clusters,
+              decoder.layout().segments.size(), h.step, file->size(),
+              bits_per_vertex_frame(file->size(), h.num_vertices, h.num_frames),
+              static_cast<unsigned long long>(index.base_end));
+  std::printf("sections:\n");
+  for (const SectionEntry& e : index.sections) {
+    std::printf("  %s  offset %10llu  length %9llu\n", section_name(e.type).c_str(),
+                static_cast<unsigned long long>(e.offset), static_cast<unsigned long long>(e.length));
+  }
+  std::printf("rate-distortion table (what a receiver has after each chunk):\n");
+  std::printf("  chunk      bytes     bpvf  coefficients   KG %%\n");
+  for (size_t c = 0; c < rd.size(); ++c) {
+    std::printf("  %5zu %10llu %8.4f %12.1f%% %7.4f\n", c, static_cast<unsigned long long>(rd[c].end_byte),
+                bits_per_vertex_frame(rd[c].end_byte, h.num_vertices, h.num_frames),
+                100.0 * rd[c].significant_fraction, double(rd[c].kg_error));
+  }
+  return kExitOk;
+}
+
 int run_info(const InfoOptions& opts) {
+  if (!is_sample_path(opts.input) && is_mocast_file(opts.input)) return run_info_encoded(opts);
   auto anim = load_animation(opts.input, opts.read);
   if (!anim.ok()) return report_error("info", anim.status());
   const BoundingBox box = bounding_box(*anim);

@@ -3,6 +3,11 @@
 #include <filesystem>
 #include <system_error>
 
+#include <cstring>
+#include <fstream>
+
+#include "codec/decoder.h"
+#include "codec/format_version.h"
 #include "common/sample.h"
 
 namespace mocast::cli {
@@ -27,7 +32,28 @@ StatusOr<Animation> load_animation(const std::string& path, const ReadOptions& o
     }
     return make_sample_animation(sample);
   }
+  if (is_mocast_file(path)) {
+    MOCAST_ASSIGN_OR_RETURN(const std::vector<uint8_t> bytes, read_file_bytes(path));
+    StatusOr<Animation> decoded = decode_file(bytes);
+    if (!decoded.ok()) return decoded.status().with_context(path);
+    return decoded;
+  }
   return read_animation(path, options);
+}
+
+StatusOr<std::vector<uint8_t>> read_file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return make_error(ErrorCode::kIo, "cannot open " + path);
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) return make_error(ErrorCode::kIo, "cannot read " + path);
+  return bytes;
+}
+
+bool is_mocast_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[sizeof(kContainerMagic)] = {};
+  in.read(magic, sizeof(magic));
+  return in.gcount() == sizeof(magic) && std::memcmp(magic, kContainerMagic, sizeof(magic)) == 0;
 }
 
 uint64_t input_bytes(const std::string& path) {

@@ -11,7 +11,8 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string(MOCAST_VERSION));
 
   CommandRunner run;
-  for (CommandFactory factory : {&add_info_command, &add_convert_command, &add_eval_command}) {
+  for (CommandFactory factory : {&add_info_command, &add_convert_command, &add_eval_command, &add_encode_command,
+                                    &add_decode_command, &add_analyze_command, &add_similar_command}) {
     factory(app, run);
   }
   try {

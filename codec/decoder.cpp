@@ -1,0 +1,308 @@
+#include "codec/decoder.h"
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+
+#include "codec/connectivity.h"
+#include "codec/mesh_graph.h"
+#include "codec/vertex_order.h"
+#include "common/bytes.h"
+
+namespace mocast {
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+const uint8_t* section_data(const uint8_t* file, const SectionEntry& e) { return file + e.offset; }
+
+}  // namespace
+
+struct ProgressiveDecoder::State {
+  DecoderOptions options;
+  ContainerIndex index;
+  StreamHeader header;
+  StreamLayout layout;
+  std::vector<Unit> units;
+  std::vector<RdEntry> rd_table;
+  std::vector<uint32_t> coded_triangles;  // coded numbering
+  std::vector<uint32_t> output_triangles;
+  std::vector<uint32_t> new_to_old;       // empty when the order is not restored
+  std::vector<SegmentBasis> bases;        // unique bases
+  std::vector<uint32_t> basis_of_segment;
+  std::vector<SpihtDecoder> blocks;
+  std::vector<bool> segment_dirty;
+  std::vector<float> coded_positions;     // F * N * 3, coded numbering
+  uint64_t next_unit = 0;
+  uint32_t chunks_received = 0;
+  bool ended = false;
+  DecoderTimes times;
+  std::vector<std::pair<uint64_t, uint64_t>>* unit_bits = nullptr;
+
+  Status decode_chunk_payload(const uint8_t* payload, size_t size, bool truncated);
+};
+
+ProgressiveDecoder::ProgressiveDecoder() = default;
+ProgressiveDecoder::~ProgressiveDecoder() = default;
+ProgressiveDecoder::ProgressiveDecoder(ProgressiveDecoder&&) noexcept = default;
+ProgressiveDecoder& ProgressiveDecoder::operator=(ProgressiveDecoder&&) noexcept = default;
+
+StatusOr<uint64_t> ProgressiveDecoder::base_packet_size(const uint8_t* data, size_t size) {
+  MOCAST_ASSIGN_OR_RETURN(const ContainerIndex index, read_container_index(data, size));
+  return index.base_end;
+}
+
+Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  auto s = std::make_unique<State>();
+  s->options = options;
+  MOCAST_ASSIGN_OR_RETURN(s->index, read_container_index(data, size));
+  if (size < s->index.base_end) {
+    return make_error(ErrorCode::kTruncated, "base packet incomplete: " + std::to_string(size) + " of " +
+                                                 std::to_string(s->index.base_end) + " bytes");
+  }
+  for (const SectionEntry& e : s->index.sections) {
+    if (e.offset + e.length <= s->index.base_end) MOCAST_RETURN_IF_ERROR(check_section(data, size, e));
+  }
+  const SectionEntry& meta = *s->index.find(kSectionMeta);
+  MOCAST_ASSIGN_OR_RETURN(s->header, read_meta(section_data(data, meta), size_t(meta.length)));
+  const StreamHeader& h = s->header;
+  if (h.chunk_count != s->index.chunk_sections.size()) {
+    return make_error(ErrorCode::kCorrupt, "META declares " + std::to_string(h.chunk_count) + " chunks, index has " +
+                                               std::to_string(s->index.chunk_sections.size()));
+  }
+
+  const SectionEntry& conn = *s->index.find(kSectionConnectivity);
+  MOCAST_ASSIGN_OR_RETURN(DecodedConnectivity decoded,
+                          decode_connectivity(section_data(data, conn), size_t(conn.length), h.num_vertices,
+                                              h.num_triangles));
+  if (decoded.num_vertices != h.num_vertices || decoded.triangles.size() != size_t(h.num_triangles) * 3) {
+    return make_error(ErrorCode::kCorrupt, "CONN does not match the vertex and triangle counts of META");
+  }
+  s->coded_triangles = std::move(decoded.triangles);
+
+  const SectionEntry& maps_entry = *s->index.find(kSectionMaps);
+  MOCAST_ASSIGN_OR_RETURN(StreamMaps maps, read_maps(section_data(data, maps_entry), size_t(maps_entry.length), h));
+  s->layout = make_stream_layout(h.num_vertices, maps.cluster_of_frame, maps.labels, maps.classes);
+  if (maps.block_top_plane.size() != s->layout.blocks.size()) {
+    return make_error(ErrorCode::kCorrupt, "MAPS has " + std::to_string(maps.block_top_plane.size()) +
+                                               " block planes for " + std::to_string(s->layout.blocks.size()) +
+                                               " blocks");
+  }
+  s->layout.block_top_plane = std::move(maps.block_top_plane);
+  for (int8_t p : s->layout.block_top_plane) s->layout.top_plane = std::max<int>(s->layout.top_plane, p);
+  s->units = s->layout.units();
+
+  const SectionEntry& rd = *s->index.find(kSectionRdTable);
+  MOCAST_ASSIGN_OR_RETURN(s->rd_table, read_rd_table(section_data(data, rd), size_t(rd.length), h.chunk_count));
+
+  if (h.has_vertex_order && options.restore_vertex_order) {
+    const SectionEntry* order = s->index.find(kSectionVertexOrder);
+    if (!order || order->offset >= s->index.base_end) {
+      return make_error(ErrorCode::kCorrupt, "META announces a vertex order but the base has no VORD");
+    }
+    MOCAST_ASSIGN_OR_RETURN(s->new_to_old, read_vertex_order(section_data(data, *order), size_t(order->length),
+                                                             h.num_vertices));
+  }
+  s->output_triangles = s->coded_triangles;
+  if (!s->new_to_old.empty()) {
+    for (uint32_t& v : s->output_triangles) v = s->new_to_old[v];
+  }
+  s->times.parse_s = seconds_since(start);
+
+  // GFT bases: one per distinct vertex set (clusters often share segments), built in parallel.
+  const auto basis_start = std::chrono::steady_clock::now();
+  const VertexAdjacency adjacency = build_vertex_adjacency(h.num_vertices, s->coded_triangles);
+  std::map<std::vector<uint32_t>, uint32_t> unique;
+  std::vector<const std::vector<uint32_t>*> to_build;
+  for (const CodedSegment& segment : s->layout.segments) {
+    auto [it, inserted] = unique.emplace(segment.vertices, uint32_t(to_build.size()));
+    if (inserted) to_build.push_back(&segment.vertices);
+    s->basis_of_segment.push_back(it->second);
+  }
+  s->bases = build_segment_bases(adjacency, to_build, options.threads);
+  s->times.basis_s = seconds_since(basis_start);
+
+  s->blocks.reserve(s->layout.blocks.size());
+  for (const Block& block : s->layout.blocks) {
+    s->blocks.emplace_back(uint32_t(s->layout.segments[block.segment].vertices.size()), 3);
+  }
+  s->segment_dirty.assign(s->layout.segments.size(), true);
+  s->coded_positions.assign(size_t(h.num_frames) * h.num_vertices * 3, 0.0f);
+
+  const SectionEntry& base_chunk = s->index.sections[s->index.chunk_sections[0]];
+  MOCAST_RETURN_IF_ERROR(s->decode_chunk_payload(section_data(data, base_chunk), size_t(base_chunk.length), false));
+  s->chunks_received = 1;
+  if (s->chunks_received == h.chunk_count) s->ended = true;
+  state_ = std::move(s);
+  return {};
+}
+
+Status ProgressiveDecoder::State::decode_chunk_payload(const uint8_t* payload, size_t size, bool truncated) {
+  const auto start = std::chrono::steady_clock::now();
+  StatusOr<ChunkHeader> parsed = read_chunk_header(payload, size, units.size());
+  if (!parsed.ok() && truncated && parsed.status().code() == ErrorCode::kTruncated) {
+    ended = true;  // cut inside the chunk header: nothing of this chunk arrived
+    return {};
+  }
+  if (!parsed.ok()) return parsed.status();
+  const ChunkHeader& chunk = *parsed;
+  if (chunk.first_unit != next_unit) {
+    return make_error(ErrorCode::kCorrupt, "chunk starts at unit " + std::to_string(chunk.first_unit) +
+                                               ", expected " + std::to_string(next_unit));
+  }
+  const bool filtered = chunk.flags & kChunkFiltered;
+  if (filtered && (chunk.k1 != std::max(1u, options.skip.k1) || chunk.k2 != std::max(1u, options.skip.k2))) {
+    return make_error(ErrorCode::kInvalid, "chunk filtered for k1=" + std::to_string(chunk.k1) + " k2=" +
+                                               std::to_string(chunk.k2) + " but the decoder was opened for k1=" +
+                                               std::to_string(options.skip.k1) + " k2=" + std::to_string(options.skip.k2));
+  }
+  BitReader bits(payload + chunk.bits_offset, size - chunk.bits_offset);
+  RawBitSource source{&bits};
+  const uint64_t end = chunk.first_unit + chunk.unit_count;
+  for (uint64_t u = chunk.first_unit; u < end; ++u) {
+    const Unit& unit = units[size_t(u)];
+    if (filtered && !is_block_sent(layout, layout.blocks[unit.block], options.skip)) continue;
+    const uint64_t bit_start = bits.position();
+    const bool complete = blocks[unit.block].decode_plane(unit.plane, source);
+    segment_dirty[layout.blocks[unit.block].segment] = true;
+    if (unit_bits) unit_bits->push_back({bit_start, bits.position()});
+    if (!complete) {
+      // The bits ran out inside a unit: a truncated transfer decodes as far as it went; a
+      // full-length chunk that does so is malformed.
+      next_unit = u;
+      ended = true;
+      times.spiht_s += seconds_since(start);
+      if (truncated) return {};
+      return make_error(ErrorCode::kCorrupt, "chunk ends inside unit " + std::to_string(u));
+    }
+  }
+  next_unit = end;
+  times.spiht_s += seconds_since(start);
+  return {};
+}
+
+Status ProgressiveDecoder::add_chunk(const uint8_t* payload, size_t size) {
+  if (!state_) return make_error(ErrorCode::kInvalid, "add_chunk before open");
+  State& s = *state_;
+  if (s.ended) return make_error(ErrorCode::kInvalid, "the stream has ended; no more chunks");
+  const SectionEntry& entry = s.index.sections[s.index.chunk_sections[s.chunks_received]];
+  const bool truncated = size < entry.length;
+  if (size > entry.length) {
+    // A filtered chunk is never longer than the original one.
+    return make_error(ErrorCode::kCorrupt, "chunk " + std::to_string(s.chunks_received) + " has " +
+                                               std::to_string(size) + " bytes, the index says " +
+                                               std::to_string(entry.length));
+  }
+  if (!truncated && size > 0 && crc32(payload, size) != entry.crc) {
+    // A full-length payload is the file's own bytes unless filtered; filtered ones are shorter.
+    return make_error(ErrorCode::kCorrupt, "chunk " + std::to_string(s.chunks_received) + " CRC mismatch");
+  }
+  MOCAST_RETURN_IF_ERROR(s.decode_chunk_payload(payload, size, truncated));
+  ++s.chunks_received;
+  if (truncated || s.chunks_received == s.header.chunk_count) s.ended = true;
+  return {};
+}
+
+bool ProgressiveDecoder::is_open() const { return state_ != nullptr; }
+uint32_t ProgressiveDecoder::chunks_received() const { return state_ ? state_->chunks_received : 0; }
+uint32_t ProgressiveDecoder::chunk_count() const { return state_ ? state_->header.chunk_count : 0; }
+bool ProgressiveDecoder::stream_ended() const { return state_ && state_->ended; }
+const StreamHeader& ProgressiveDecoder::header() const { return state_->header; }
+const StreamLayout& ProgressiveDecoder::layout() const { return state_->layout; }
+const ContainerIndex& ProgressiveDecoder::index() const { return state_->index; }
+const std::vector<RdEntry>& ProgressiveDecoder::rd_table() const { return state_->rd_table; }
+const DecoderTimes& ProgressiveDecoder::times() const { return state_->times; }
+const std::vector<uint32_t>& ProgressiveDecoder::triangles() const { return state_->output_triangles; }
+void ProgressiveDecoder::record_unit_bits(std::vector<std::pair<uint64_t, uint64_t>>* ranges) {
+  state_->unit_bits = ranges;
+}
+
+uint64_t ProgressiveDecoder::significant_coefficients() const {
+  uint64_t total = 0;
+  if (state_) {
+    for (const SpihtDecoder& d : state_->blocks) total += d.significant_count();
+  }
+  return total;
+}
+
+void ProgressiveDecoder::reconstruct(Animation& out) {
+  State& s = *state_;
+  const auto start = std::chrono::steady_clock::now();
+  const uint32_t n_all = s.header.num_vertices;
+  std::vector<int32_t> coefficients;
+  for (uint32_t seg = 0; seg < s.layout.segments.size(); ++seg) {
+    if (!s.segment_dirty[seg]) continue;
+    s.segment_dirty[seg] = false;
+    const CodedSegment& segment = s.layout.segments[seg];
+    const SegmentBasis& basis = s.bases[s.basis_of_segment[seg]];
+    const uint32_t n = uint32_t(segment.vertices.size());
+    const auto& frames = s.layout.cluster_frames[segment.cluster];
+    // Blocks of a segment are contiguous, by rank.
+    uint32_t first_block = 0;
+    while (s.layout.blocks[first_block].segment != seg) ++first_block;
+    // Coefficient matrix: n rows, 3 columns per frame; only the band with non-zero rows is
+    // multiplied (high frequencies are mostly zero until late refinement).
+    Eigen::MatrixXd coeff(n, 3 * frames.size());
+    uint32_t band = 0;
+    coefficients.resize(size_t(n) * 3);
+    for (uint32_t r = 0; r < frames.size(); ++r) {
+      const uint32_t source = fill_source_block(s.layout, first_block + r, s.options.skip);
+      s.blocks[source].reconstruct(coefficients.data());
+      for (uint32_t i = 0; i < n; ++i) {
+        for (int k = 0; k < 3; ++k) {
+          const int32_t q = coefficients[size_t(i) * 3 + size_t(k)];
+          coeff(i, 3 * r + k) = double(q) * s.header.step;
+          if (q != 0) band = std::max(band, i + 1);
+        }
+      }
+    }
+    const Eigen::MatrixXd positions = basis.vectors.leftCols(band) * coeff.topRows(band);
+    for (uint32_t r = 0; r < frames.size(); ++r) {
+      float* frame = s.coded_positions.data() + size_t(frames[r]) * n_all * 3;
+      for (uint32_t i = 0; i < n; ++i) {
+        float* p = frame + size_t(segment.vertices[i]) * 3;
+        for (int k = 0; k < 3; ++k) p[k] = band ? float(positions(i, 3 * r + k)) : 0.0f;
+      }
+    }
+  }
+  out.name = s.header.name;
+  out.source_format = "mocast";
+  out.frame_rate = s.header.frame_rate;
+  out.num_vertices = n_all;
+  out.num_frames = s.header.num_frames;
+  out.triangles = s.output_triangles;
+  if (s.new_to_old.empty()) {
+    out.positions = s.coded_positions;
+  } else {
+    out.positions.resize(s.coded_positions.size());
+    for (uint32_t f = 0; f < out.num_frames; ++f) {
+      const float* src = s.coded_positions.data() + size_t(f) * n_all * 3;
+      float* dst = out.positions.data() + size_t(f) * n_all * 3;
+      for (uint32_t v = 0; v < n_all; ++v) {
+        std::copy(src + size_t(v) * 3, src + size_t(v) * 3 + 3, dst + size_t(s.new_to_old[v]) * 3);
+      }
+    }
+  }
+  s.times.reconstruct_s = seconds_since(start);
+}
+
+StatusOr<Animation> decode_file(const std::vector<uint8_t>& file, const DecodeLimits& limits) {
+  const size_t available = limits.max_bytes ? std::min<uint64_t>(limits.max_bytes, file.size()) : file.size();
+  ProgressiveDecoder decoder;
+  MOCAST_RETURN_IF_ERROR(decoder.open(file.data(), available, limits.options));
+  const ContainerIndex& index = decoder.index();
+  while (!decoder.stream_ended() && (limits.max_chunks == 0 || decoder.chunks_received() < limits.max_chunks)) {
+    const SectionEntry& e = index.sections[index.chunk_sections[decoder.chunks_received()]];
+    if (e.offset >= available) break;
+    const size_t length = size_t(std::min<uint64_t>(e.length, available - e.offset));
+    MOCAST_RETURN_IF_ERROR(decoder.add_chunk(file.data() + e.offset, length));
+  }
+  Animation out;
+  decoder.reconstruct(out);
+  return out;
+}
+
+}  // namespace mocast

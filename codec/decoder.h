@@ -1,0 +1,96 @@
+// Progressive decoder of a .mocast stream (codec/FORMAT.md, "Decoding step by step").
+//
+// Feed it the base packet, then refinement chunks in order; at any point reconstruct() gives
+// the best animation for what has arrived. Safe on untrusted bytes: every read is bounds
+// checked, counts are checked against hard limits and the bytes present before allocation,
+// and a malformed stream yields a specific error Status. A chunk cut short (a truncated
+// transfer) is not an error: it decodes as far as it goes, and the stream ends there.
+//
+// Thread safety: one decoder is used by one thread at a time; open() builds the GFT bases on
+// several threads internally.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "codec/container.h"
+#include "codec/gft.h"
+#include "codec/spiht.h"
+#include "codec/stream_header.h"
+#include "codec/stream_layout.h"
+#include "common/animation.h"
+#include "common/status.h"
+
+namespace mocast {
+
+struct DecoderOptions {
+  FrameSkip skip;                     // the session's k1/k2; chunks must be filtered alike
+  int threads = 0;                    // for the basis rebuild; 0 = hardware concurrency
+  bool restore_vertex_order = true;   // output in the original vertex order when the file has it
+};
+
+struct DecoderTimes {
+  double parse_s = 0;        // index, META, MAPS, connectivity
+  double basis_s = 0;        // GFT basis rebuild (wall clock, all threads)
+  double spiht_s = 0;        // SPIHT decoding, all chunks so far
+  double reconstruct_s = 0;  // inverse GFT, last reconstruct() call
+};
+
+class ProgressiveDecoder {
+ public:
+  ProgressiveDecoder();
+  ~ProgressiveDecoder();
+  ProgressiveDecoder(ProgressiveDecoder&&) noexcept;
+  ProgressiveDecoder& operator=(ProgressiveDecoder&&) noexcept;
+
+  // Bytes of the base packet, from the header and index at the start of `data` (the first
+  // container_header_size() bytes suffice).
+  static StatusOr<uint64_t> base_packet_size(const uint8_t* data, size_t size);
+
+  // Parses the base packet (`data` holds at least its bytes, i.e. the file prefix
+  // [0, base_end)), rebuilds the GFT bases and decodes the base chunk.
+  Status open(const uint8_t* data, size_t size, const DecoderOptions& options = {});
+
+  // Decodes the payload of the next CHNK section (chunk index chunks_received()). Unfiltered
+  // payloads of full length are checked against the CRC of the index. A payload shorter than
+  // the chunk's declared length decodes as far as it goes and ends the stream.
+  Status add_chunk(const uint8_t* payload, size_t size);
+
+  bool is_open() const;
+  uint32_t chunks_received() const;
+  uint32_t chunk_count() const;
+  bool stream_ended() const;  // all chunks received, or a truncated one
+  const StreamHeader& header() const;
+  const StreamLayout& layout() const;
+  const ContainerIndex& index() const;
+  const std::vector<RdEntry>& rd_table() const;
+  const DecoderTimes& times() const;
+  // The coefficients found significant so far, over all blocks.
+  uint64_t significant_coefficients() const;
+
+  // Triangles in the output vertex numbering (original order when restored).
+  const std::vector<uint32_t>& triangles() const;
+  // The current reconstruction: name, frame rate, triangles and positions of every frame.
+  // Only segments that changed since the last call are recomputed.
+  void reconstruct(Animation& out);
+
+  // Records the bit range [start, end) within its chunk's bit payload of every unit decoded
+  // from now on (for server-side filtering; see chunk_filter.h).
+  void record_unit_bits(std::vector<std::pair<uint64_t, uint64_t>>* ranges);
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+struct DecodeLimits {
+  uint32_t max_chunks = 0;   // 0 = all
+  uint64_t max_bytes = 0;    // 0 = all; file prefix of at most this many bytes (base included)
+  DecoderOptions options;
+};
+
+// Decodes a whole file (or a prefix of it) to an animation.
+StatusOr<Animation> decode_file(const std::vector<uint8_t>& file, const DecodeLimits& limits = {});
+
+}  // namespace mocast

@@ -1,0 +1,373 @@
+#include "codec/encoder.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+
+#include "codec/connectivity.h"
+#include "codec/container.h"
+#include "codec/decoder.h"
+#include "codec/gft.h"
+#include "codec/mesh_graph.h"
+#include "codec/spiht.h"
+#include "codec/stream_header.h"
+#include "codec/stream_layout.h"
+#include "codec/vertex_order.h"
+#include "common/bitio.h"
+#include "common/metrics.h"
+
+namespace mocast {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+// Everything that does not depend on the quantisation step: computed once, reused by the
+// step search.
+struct Transformed {
+  Animation coded;                          // positions and triangles in the coded numbering
+  std::vector<uint8_t> connectivity;
+  std::vector<uint32_t> new_to_old;
+  AnalysisResult analysis;
+  StreamMaps maps;                          // without block planes
+  StreamLayout layout;
+  std::vector<Eigen::MatrixXd> coefficients;  // per segment: n x (3 * cluster frames)
+  double signal_energy = 0;                  // ||B - E(B)||^2 for the KG error
+};
+
+Status transform(const Animation& anim, const EncodeOptions& options, Transformed& t, EncodeReport& report) {
+  auto progress = [&](const char* stage, double f) { if (options.progress) options.progress(stage, f); };
+  progress("connectivity", 0);
+  ConnectivityEncoding conn = encode_connectivity(anim.triangles, anim.num_vertices);
+  MOCAST_ASSIGN_OR_RETURN(DecodedConnectivity decoded,
+                          decode_connectivity(conn.bytes.data(), conn.bytes.size(), anim.num_vertices,
+                                              uint32_t(anim.num_triangles())));
+  t.connectivity = std::move(conn.bytes);
+  t.new_to_old = std::move(conn.new_to_old);
+
+  // Work in the coded numbering, with exactly the triangles the decoder will see.
+  t.coded = anim;
+  t.coded.triangles = std::move(decoded.triangles);
+  const uint32_t n_all = anim.num_vertices;
+  for (uint32_t f = 0; f < anim.num_frames; ++f) {
+    const float* src = anim.frame(f);
+    float* dst = t.coded.frame(f);
+    for (uint32_t v = 0; v < n_all; ++v) std::copy(src + size_t(t.new_to_old[v]) * 3, src + size_t(t.new_to_old[v]) * 3 + 3, dst + size_t(v) * 3);
+  }
+
+  progress("analysis", 0);
+  const auto analysis_start = Clock::now();
+  MOCAST_ASSIGN_OR_RETURN(t.analysis, analyze(t.coded, options.analysis));
+  report.analysis_s = seconds_since(analysis_start);
+
+  t.maps.cluster_of_frame = t.analysis.cluster_of_frame;
+  for (const Cluster& cluster : t.analysis.clusters) {
+    t.maps.labels.push_back(cluster.segment_of_vertex);
+    for (const Segment& segment : cluster.segments) t.maps.classes.push_back(segment.motion_class);
+  }
+  t.layout = make_stream_layout(n_all, t.maps.cluster_of_frame, t.maps.labels, t.maps.classes);
+
+  progress("basis", 0);
+  const auto basis_start = Clock::now();
+  const VertexAdjacency adjacency = build_vertex_adjacency(n_all, t.coded.triangles);
+  std::map<std::vector<uint32_t>, uint32_t> unique;
+  std::vector<const std::vector<uint32_t>*> to_build;
+  std::vector<uint32_t> basis_of_segment;
+  for (const CodedSegment& segment : t.layout.segments) {
+    auto [it, inserted] = unique.emplace(segment.vertices, uint32_t(to_build.size()));
+    if (inserted) to_build.push_back(&segment.vertices);
+    basis_of_segment.push_back(it->second);
+  }
+  const std::vector<SegmentBasis> bases = build_segment_bases(adjacency, to_build, options.threads);
+  report.basis_s = seconds_since(basis_start);
+
+  // Forward GFT of every frame of every segment: G = V^T X.
+  for (uint32_t s = 0; s < t.layout.segments.size(); ++s) {
+    const CodedSegment& segment = t.layout.segments[s];
+    const auto& frames = t.layout.cluster_frames[segment.cluster];
+    Eigen::MatrixXd x(segment.vertices.size(), 3 * frames.size());
+    for (uint32_t r = 0; r < frames.size(); ++r) {
+      for (uint32_t i = 0; i < segment.vertices.size(); ++i) {
+        const float* p = t.coded.vertex(frames[r], segment.vertices[i]);
+        for (int k = 0; k < 3; ++k) x(i, 3 * r + k) = p[k];
+      }
+    }
+    t.coefficients.push_back(bases[basis_of_segment[s]].vectors.transpose() * x);
+  }
+  // ||B - E(B)||^2, the KG error's denominator.
+  for (uint32_t f = 0; f < anim.num_frames; ++f) {
+    double centroid[3] = {0, 0, 0};
+    for (uint32_t v = 0; v < n_all; ++v) for (int k = 0; k < 3; ++k) centroid[k] += anim.vertex(f, v)[k];
+    for (double& c : centroid) c /= n_all;
+    for (uint32_t v = 0; v < n_all; ++v) {
+      for (int k = 0; k < 3; ++k) {
+        const double d = anim.vertex(f, v)[k] - centroid[k];
+        t.signal_energy += d * d;
+      }
+    }
+  }
+  return {};
+}
+
+struct Quantised {
+  std::vector<std::vector<int32_t>> blocks;  // per block: n * 3
+  std::vector<int8_t> top_plane;
+  double kg_error = 0;   // of the complete stream, from the coefficient-domain error
+  uint64_t nonzero = 0;
+};
+
+// Quantises every coefficient with `step`. The basis is orthonormal, so the complete stream's
+// position error equals the coefficient error: KG without decoding.
+Quantised quantise(const Transformed& t, double step) {
+  Quantised q;
+  double error = 0;
+  q.blocks.resize(t.layout.blocks.size());
+  q.top_plane.resize(t.layout.blocks.size());
+  for (uint32_t b = 0; b < t.layout.blocks.size(); ++b) {
+    const Block& block = t.layout.blocks[b];
+    const Eigen::MatrixXd& g = t.coefficients[block.segment];
+    const uint32_t n = uint32_t(g.rows());
+    std::vector<int32_t>& out = q.blocks[b];
+    out.resize(size_t(n) * 3);
+    for (uint32_t i = 0; i < n; ++i) {
+      bool nonzero = false;
+      for (int k = 0; k < 3; ++k) {
+        const double value = g(i, 3 * block.rank + k) / step;
+        const double rounded = std::clamp(std::nearbyint(value), -1073741823.0, 1073741823.0);
+        out[size_t(i) * 3 + size_t(k)] = int32_t(rounded);
+        nonzero |= rounded != 0;
+        const double e = (value - rounded) * step;
+        error += e * e;
+      }
+      q.nonzero += nonzero;
+    }
+    q.top_plane[b] = int8_t(spiht_top_plane(out.data(), n, 3));
+  }
+  q.kg_error = t.signal_energy > 0 ? 100.0 * std::sqrt(error / t.signal_energy) : 0.0;
+  return q;
+}
+
+// Bit offset of every unit's start in one continuous SPIHT bit stream (plus the end).
+struct EmbeddedStream {
+  std::vector<Unit> units;
+  std::vector<uint8_t> bits;
+  std::vector<uint64_t> unit_start;  // units.size() + 1 entries
+  std::vector<uint64_t> significant_after;  // coefficients significant after each unit
+};
+
+EmbeddedStream encode_embedded(const StreamLayout& layout, const Quantised& q) {
+  EmbeddedStream e;
+  e.units = stream_units(q.top_plane);
+  std::vector<SpihtEncoder> encoders;
+  encoders.reserve(q.blocks.size());
+  for (uint32_t b = 0; b < q.blocks.size(); ++b) {
+    encoders.emplace_back(q.blocks[b].data(), uint32_t(q.blocks[b].size() / 3), 3);
+  }
+  // Per block and plane: how many coefficients become significant there.
+  std::vector<std::map<int, uint32_t>> newly(q.blocks.size());
+  for (uint32_t b = 0; b < q.blocks.size(); ++b) {
+    const auto& c = q.blocks[b];
+    for (size_t i = 0; i < c.size(); i += 3) {
+      const int32_t m = std::max({std::abs(c[i]), std::abs(c[i + 1]), std::abs(c[i + 2])});
+      if (m > 0) ++newly[b][int(std::bit_width(uint32_t(m))) - 1];
+    }
+  }
+  BitWriter writer;
+  RawBitSink sink{&writer};
+  uint64_t significant = 0;
+  for (const Unit& unit : e.units) {
+    e.unit_start.push_back(writer.bit_count());
+    encoders[unit.block].encode_plane(unit.plane, sink);
+    const auto it = newly[unit.block].find(unit.plane);
+    if (it != newly[unit.block].end()) significant += it->second;
+    e.significant_after.push_back(significant);
+  }
+  e.unit_start.push_back(writer.bit_count());
+  e.bits = writer.finish();
+  return e;
+}
+
+// Copies bits [begin, end) of `src` into a fresh byte-aligned buffer.
+void append_bits(const std::vector<uint8_t>& src, uint64_t begin, uint64_t end, BitWriter& out) {
+  for (uint64_t i = begin; i < end; ++i) out.put_bit((src[i >> 3] >> (7 - (i & 7))) & 1u);
+}
+
+// Unit index at which each chunk ends (exclusive).
+std::vector<size_t> chunk_cuts(const EmbeddedStream& e, const EncodeOptions& options, uint64_t nonzero) {
+  std::vector<size_t> cuts;
+  const size_t count = e.units.size();
+  if (count == 0) return {0};
+  auto unit_reaching = [&](size_t from, double fraction) {
+    const double goal = fraction * double(nonzero);
+    size_t u = from;
+    while (u < count && double(e.significant_after[u]) < goal) ++u;
+    return std::min(count, u + 1);
+  };
+  size_t end = unit_reaching(0, options.base_fraction);
+  cuts.push_back(end);
+  double fraction = options.base_fraction;
+  while (end < count) {
+    size_t next;
+    if (options.chunk_bytes > 0) {
+      next = end;
+      while (next < count && e.unit_start[next + 1] - e.unit_start[end] < options.chunk_bytes * 8) ++next;
+      next = std::min(count, next + 1);
+    } else {
+      fraction += options.chunk_fraction;
+      next = fraction >= 1.0 - 1e-9 ? count : unit_reaching(end, fraction);
+    }
+    // Once every coefficient is significant the rest is refinement: one last chunk.
+    if (options.chunk_bytes == 0 && e.significant_after[next - 1] >= nonzero) next = count;
+    cuts.push_back(next);
+    end = next;
+  }
+  return cuts;
+}
+
+struct Assembled {
+  std::vector<uint8_t> file;
+  uint64_t base_bytes = 0;
+};
+
+Assembled assemble(const Animation& anim, const EncodeOptions& options, const Transformed& t, const Quantised& q,
+                   const EmbeddedStream& e, const std::vector<size_t>& cuts, double step,
+                   const std::vector<RdEntry>& rd, EncodeReport& report) {
+  StreamHeader header;
+  header.name = anim.name;
+  header.frame_rate = anim.frame_rate;
+  header.num_vertices = anim.num_vertices;
+  header.num_frames = anim.num_frames;
+  header.num_triangles = uint32_t(anim.num_triangles());
+  header.step = step;
+  header.chunk_count = uint32_t(cuts.size());
+  header.has_vertex_order = options.store_vertex_order;
+  header.alpha = float(options.analysis.alpha);
+  header.clusters = uint32_t(t.layout.cluster_frames.size());
+
+  StreamMaps maps = t.maps;
+  maps.block_top_plane = q.top_plane;
+
+  std::vector<std::pair<uint32_t, std::vector<uint8_t>>> sections;
+  sections.emplace_back(kSectionMeta, write_meta(header));
+  sections.emplace_back(kSectionConnectivity, t.connectivity);
+  sections.emplace_back(kSectionMaps, write_maps(maps));
+  if (options.store_vertex_order) sections.emplace_back(kSectionVertexOrder, write_vertex_order(t.new_to_old));
+  std::vector<RdEntry> table = rd;
+  table.resize(cuts.size());
+  sections.emplace_back(kSectionRdTable, write_rd_table(table));
+  size_t begin = 0;
+  for (size_t end : cuts) {
+    BitWriter bits;
+    append_bits(e.bits, e.unit_start[begin], e.unit_start[end], bits);
+    std::vector<uint8_t> payload = bits.finish();
+    write_chunk_header(payload, ChunkHeader{begin, end - begin, 0});
+    sections.emplace_back(kSectionChunk, std::move(payload));
+    begin = end;
+  }
+  report.connectivity_bytes = t.connectivity.size();
+  report.maps_bytes = sections[2].second.size();
+  report.vertex_order_bytes = options.store_vertex_order ? sections[3].second.size() : 0;
+  Assembled a;
+  a.file = write_container(sections);
+  auto index = read_container_index(a.file.data(), a.file.size());
+  a.base_bytes = index.ok() ? index->base_end : 0;
+  return a;
+}
+
+// Decodes the file chunk by chunk and measures what a receiver has after each chunk.
+StatusOr<std::vector<RdEntry>> measure_rd(const Animation& reference, const std::vector<uint8_t>& file,
+                                          const EmbeddedStream& e, const std::vector<size_t>& cuts,
+                                          uint64_t nonzero, const EncodeOptions& options) {
+  ProgressiveDecoder decoder;
+  DecoderOptions decoder_options;
+  decoder_options.threads = options.threads;
+  MOCAST_RETURN_IF_ERROR(decoder.open(file.data(), file.size(), decoder_options));
+  const ContainerIndex& index = decoder.index();
+  std::vector<RdEntry> table;
+  Animation decoded;
+  for (size_t c = 0; c < cuts.size(); ++c) {
+    if (c > 0) {
+      const SectionEntry& s = index.sections[index.chunk_sections[c]];
+      MOCAST_RETURN_IF_ERROR(decoder.add_chunk(file.data() + s.offset, size_t(s.length)));
+    }
+    decoder.reconstruct(decoded);
+    RdEntry entry;
+    entry.end_byte = index.sections[index.chunk_sections[c]].offset + index.sections[index.chunk_sections[c]].length;
+    entry.significant_fraction = nonzero ? float(double(e.significant_after[cuts[c] - 1]) / double(nonzero)) : 1.0f;
+    entry.kg_error = float(kg_error(reference, decoded));
+    table.push_back(entry);
+    if (options.progress) options.progress("rate-distortion", double(c + 1) / double(cuts.size()));
+  }
+  return table;
+}
+
+}  // namespace
+
+StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const EncodeOptions& options,
+                                                EncodeReport* report_out) {
+  const auto start = Clock::now();
+  EncodeReport report;
+  MOCAST_RETURN_IF_ERROR(validate_status(anim));
+  if (options.target_kg > 0 && options.target_bpvf > 0) {
+    return make_error(ErrorCode::kUsage, "give at most one of target KG and target bpvf");
+  }
+  if (!(options.base_fraction > 0 && options.base_fraction <= 1) || !(options.chunk_fraction > 0 && options.chunk_fraction <= 1)) {
+    return make_error(ErrorCode::kUsage, "base and chunk fractions must be in (0, 1]");
+  }
+  Transformed t;
+  MOCAST_RETURN_IF_ERROR(transform(anim, options, t, report));
+  const auto coding_start = Clock::now();
+
+  const double diagonal = std::max(bounding_box(anim).diagonal(), 1e-12);
+  double step = options.step > 0 ? options.step : options.step_fraction * diagonal;
+  if (options.target_kg > 0) {
+    // The complete stream's KG error grows with the step: bisection in log space.
+    double lo = diagonal * 1e-7, hi = diagonal * 0.5;
+    for (int i = 0; i < 40 && hi / lo > 1.01; ++i) {
+      const double mid = std::sqrt(lo * hi);
+      (quantise(t, mid).kg_error <= options.target_kg ? lo : hi) = mid;
+    }
+    step = lo;
+  } else if (options.target_bpvf > 0) {
+    // The rate falls as the step grows: bisection on the size of the embedded stream.
+    const double budget_bits = options.target_bpvf * double(anim.num_vertices) * anim.num_frames;
+    double lo = diagonal * 1e-7, hi = diagonal * 0.5;
+    for (int i = 0; i < 24 && hi / lo > 1.02; ++i) {
+      const double mid = std::sqrt(lo * hi);
+      const EmbeddedStream e = encode_embedded(t.layout, quantise(t, mid));
+      // Side information is roughly constant in the step; count it with the stream.
+      const double side_bits = 8.0 * double(t.connectivity.size() + write_maps(t.maps).size() +
+                                            (options.store_vertex_order ? write_vertex_order(t.new_to_old).size() : 0));
+      (double(e.unit_start.back()) + side_bits > budget_bits ? lo : hi) = mid;
+    }
+    step = hi;
+  }
+  if (options.progress) options.progress("coding", 0);
+  const Quantised q = quantise(t, step);
+  const EmbeddedStream e = encode_embedded(t.layout, q);
+  const std::vector<size_t> cuts = chunk_cuts(e, options, q.nonzero);
+  report.coding_s = seconds_since(coding_start);
+
+  const auto rd_start = Clock::now();
+  Assembled draft = assemble(anim, options, t, q, e, cuts, step, {}, report);
+  MOCAST_ASSIGN_OR_RETURN(std::vector<RdEntry> rd, measure_rd(options.store_vertex_order ? anim : t.coded, draft.file, e, cuts, q.nonzero, options));
+  Assembled final_file = assemble(anim, options, t, q, e, cuts, step, rd, report);
+  report.rd_s = seconds_since(rd_start);
+
+  report.bytes = final_file.file.size();
+  report.bpvf = bits_per_vertex_frame(report.bytes, anim.num_vertices, anim.num_frames);
+  report.kg_error = rd.back().kg_error;
+  report.step = step;
+  report.clusters = uint32_t(t.layout.cluster_frames.size());
+  report.segments = uint32_t(t.layout.segments.size());
+  report.chunks = uint32_t(cuts.size());
+  report.base_bytes = final_file.base_bytes;
+  report.connectivity_bits_per_triangle =
+      anim.num_triangles() ? 8.0 * double(report.connectivity_bytes) / double(anim.num_triangles()) : 0;
+  report.total_s = seconds_since(start);
+  if (report_out) *report_out = report;
+  return std::move(final_file.file);
+}
+
+}  // namespace mocast

@@ -1,0 +1,60 @@
+// Encoder of a mesh animation into a .mocast stream (codec/FORMAT.md): analysis, connectivity
+// coding, per-segment GFT, quantisation, SPIHT embedded stream cut into a base packet and
+// refinement chunks, with the rate-distortion table measured by decoding what it wrote.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "codec/analysis.h"
+#include "common/animation.h"
+#include "common/status.h"
+
+namespace mocast {
+
+struct EncodeOptions {
+  AnalysisOptions analysis;
+  // Quantisation step of the GFT coefficients. 0: step_fraction * bounding-box diagonal,
+  // unless a target below asks for another.
+  double step = 0;
+  double step_fraction = 0.0005;
+  // Choose the step so that the complete stream has at most this KG error (percent) ...
+  double target_kg = 0;
+  // ... or at most this many bits per vertex per frame (whole file). At most one target.
+  double target_bpvf = 0;
+  // The base chunk ends once this fraction of the non-zero quantised coefficients is
+  // significant; refinement chunks each add chunk_fraction more (the last takes the rest).
+  double base_fraction = 0.02;
+  double chunk_fraction = 0.20;
+  // When non-zero, refinement chunks are cut by size instead (bytes of SPIHT bits).
+  uint64_t chunk_bytes = 0;
+  // Store the permutation back to the input's vertex order (VORD); without it the decoded
+  // vertices come in the connectivity coder's order.
+  bool store_vertex_order = true;
+  int threads = 0;
+  // Called with a stage name and its progress in [0, 1].
+  std::function<void(const std::string& stage, double fraction)> progress;
+};
+
+struct EncodeReport {
+  uint64_t bytes = 0;
+  double bpvf = 0;
+  double kg_error = 0;  // of the complete stream, percent
+  double step = 0;
+  uint32_t clusters = 0;
+  uint32_t segments = 0;  // coded segments over all clusters
+  uint32_t chunks = 0;
+  uint64_t base_bytes = 0;
+  uint64_t connectivity_bytes = 0;
+  uint64_t maps_bytes = 0;
+  uint64_t vertex_order_bytes = 0;
+  double connectivity_bits_per_triangle = 0;
+  double analysis_s = 0, basis_s = 0, coding_s = 0, rd_s = 0, total_s = 0;
+};
+
+StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const EncodeOptions& options,
+                                                EncodeReport* report = nullptr);
+
+}  // namespace mocast

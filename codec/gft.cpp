@@ -1,0 +1,102 @@
+#include "codec/gft.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+namespace mocast {
+namespace {
+
+Eigen::MatrixXd laplacian(const VertexAdjacency& local) {
+  const uint32_t n = local.num_vertices();
+  Eigen::MatrixXd L = Eigen::MatrixXd::Zero(n, n);
+  for (uint32_t v = 0; v < n; ++v) {
+    L(v, v) = double(local.degree(v));
+    for (const uint32_t* w = local.begin(v); w != local.end(v); ++w) L(v, *w) = -1.0;
+  }
+  return L;
+}
+
+// Replaces columns [first, first + m) of `vectors` by the canonical basis of their span.
+void canonicalise_group(Eigen::MatrixXd& vectors, Eigen::Index first, Eigen::Index m) {
+  const Eigen::MatrixXd U = vectors.middleCols(first, m);
+  Eigen::MatrixXd residual = U * U.transpose();  // projector onto the subspace, column by column
+  for (Eigen::Index k = 0; k < m; ++k) {
+    Eigen::Index pivot = 0;
+    double best = -1;
+    for (Eigen::Index c = 0; c < residual.cols(); ++c) {
+      const double norm = residual.col(c).squaredNorm();
+      if (norm > best * (1 + 1e-9)) {  // strictly larger beyond noise: lowest index wins ties
+        best = norm;
+        pivot = c;
+      }
+    }
+    Eigen::VectorXd q = residual.col(pivot) / std::sqrt(best);
+    vectors.col(first + k) = q;
+    residual -= q * (q.transpose() * residual);
+  }
+}
+
+void canonicalise_sign(Eigen::Ref<Eigen::VectorXd> v) {
+  const double max_abs = v.cwiseAbs().maxCoeff();
+  for (Eigen::Index i = 0; i < v.size(); ++i) {
+    if (std::abs(v(i)) >= max_abs * (1 - 1e-9)) {
+      if (v(i) < 0) v = -v;
+      return;
+    }
+  }
+}
+
+}  // namespace
+
+SegmentBasis build_segment_basis(const VertexAdjacency& adjacency, const std::vector<uint32_t>& vertices) {
+  SegmentBasis basis;
+  const VertexAdjacency local = induced_subgraph(adjacency, vertices);
+  const Eigen::Index n = Eigen::Index(vertices.size());
+  if (n == 0) return basis;
+  if (n == 1) {
+    basis.eigenvalues = {0.0};
+    basis.vectors = Eigen::MatrixXd::Ones(1, 1);
+    return basis;
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(laplacian(local));
+  basis.vectors = solver.eigenvectors();
+  const Eigen::VectorXd& values = solver.eigenvalues();
+  basis.eigenvalues.assign(values.data(), values.data() + n);
+  const double tolerance = kRepeatedTolerance * std::max(1.0, values(n - 1));
+  for (Eigen::Index first = 0; first < n;) {
+    Eigen::Index last = first + 1;
+    while (last < n && values(last) - values(last - 1) <= tolerance) ++last;
+    if (last - first > 1) canonicalise_group(basis.vectors, first, last - first);
+    first = last;
+  }
+  for (Eigen::Index k = 0; k < n; ++k) canonicalise_sign(basis.vectors.col(k));
+  return basis;
+}
+
+std::vector<SegmentBasis> build_segment_bases(const VertexAdjacency& adjacency,
+                                              const std::vector<const std::vector<uint32_t>*>& segments,
+                                              int threads) {
+  std::vector<SegmentBasis> bases(segments.size());
+  if (threads <= 0) threads = int(std::max(1u, std::thread::hardware_concurrency()));
+  threads = std::min<int>(threads, int(segments.size()));
+  // Largest first so that the threads finish together.
+  std::vector<size_t> order(segments.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return segments[a]->size() > segments[b]->size(); });
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t i; (i = next.fetch_add(1)) < order.size();) {
+      bases[order[i]] = build_segment_basis(adjacency, *segments[order[i]]);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  return bases;
+}
+
+}  // namespace mocast

@@ -1,0 +1,45 @@
+// Graph Fourier Transform of a mesh segment (paper §6.1, ALGORITHM.md §4).
+//
+// The basis of a segment is the eigenbasis of the Laplacian L = D - A of the subgraph of mesh
+// edges with both ends in the segment. It is never transmitted: the decoder rebuilds it from
+// the decoded connectivity and segment map, so the construction is a format rule
+// (codec/FORMAT.md, "Canonical GFT basis"):
+//   1. L is built in double precision from the induced subgraph (mesh_graph.h), local vertex k
+//      being the k-th smallest vertex index of the segment.
+//   2. Eigenpairs by Eigen's SelfAdjointEigenSolver (Householder tridiagonalisation + implicit
+//      symmetric QR), eigenvalues ascending. No -ffast-math.
+//   3. Eigenvalues closer than kRepeatedTolerance * max(1, lambda_max) form a group; a group of
+//      m > 1 vectors is replaced by a canonical basis of the same subspace: pivoted Gram-Schmidt
+//      on the columns of the group's projector, taking at each step the column of largest
+//      residual norm (lowest vertex index among equals).
+//   4. Signs: every vector's entry of largest magnitude is made positive (the lowest index among
+//      entries within a relative 1e-9 of the maximum).
+// Thread safety: pure functions; bases are immutable once built.
+#pragma once
+
+#include <Eigen/Dense>
+#include <cstdint>
+#include <vector>
+
+#include "codec/mesh_graph.h"
+
+namespace mocast {
+
+inline constexpr double kRepeatedTolerance = 1e-9;
+
+struct SegmentBasis {
+  std::vector<double> eigenvalues;  // ascending
+  Eigen::MatrixXd vectors;          // n x n, column k is the k-th eigenvector (orthonormal)
+  uint32_t size() const { return uint32_t(eigenvalues.size()); }
+};
+
+// Canonical GFT basis of the segment `vertices` (ascending, unique global indices).
+SegmentBasis build_segment_basis(const VertexAdjacency& adjacency, const std::vector<uint32_t>& vertices);
+
+// Builds many bases on `threads` threads (0 = hardware concurrency). Results are independent of
+// the thread count: each basis is computed by the same single-threaded routine.
+std::vector<SegmentBasis> build_segment_bases(const VertexAdjacency& adjacency,
+                                              const std::vector<const std::vector<uint32_t>*>& segments,
+                                              int threads = 0);
+
+}  // namespace mocast

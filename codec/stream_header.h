@@ -1,0 +1,64 @@
+// The payloads of the base-packet sections META, MAPS and RDTB and the framing of a CHNK
+// payload, written and read by one pair of functions each so that encoder and decoder stay
+// symmetric (codec/FORMAT.md gives the byte layout). Readers are safe on untrusted bytes.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "codec/analysis.h"
+#include "common/status.h"
+
+namespace mocast {
+
+struct StreamHeader {
+  std::string name;
+  float frame_rate = 30;
+  uint32_t num_vertices = 0;
+  uint32_t num_frames = 0;
+  uint32_t num_triangles = 0;
+  double step = 0;           // quantisation step of the GFT coefficients
+  uint32_t chunk_count = 0;  // CHNK sections, the base's included
+  bool has_vertex_order = false;
+  // Informational: the analysis settings the encoder used.
+  float alpha = 0;
+  uint32_t clusters = 0;
+};
+std::vector<uint8_t> write_meta(const StreamHeader& header);
+StatusOr<StreamHeader> read_meta(const uint8_t* data, size_t size);
+
+struct StreamMaps {
+  std::vector<uint32_t> cluster_of_frame;             // F entries
+  std::vector<std::vector<uint32_t>> labels;          // per cluster: N segment labels
+  std::vector<MotionClass> classes;                   // per coded segment, cluster-major
+  std::vector<int8_t> block_top_plane;                // per block, stream_layout.h order
+};
+// zstd-compressed; the reader checks every count against the header.
+std::vector<uint8_t> write_maps(const StreamMaps& maps);
+StatusOr<StreamMaps> read_maps(const uint8_t* data, size_t size, const StreamHeader& header);
+
+// One row per CHNK: what a receiver has after it, measured by the encoder.
+struct RdEntry {
+  uint64_t end_byte = 0;             // end offset of the chunk in the file (bytes received so far)
+  float significant_fraction = 0;    // of the non-zero quantised coefficients
+  float kg_error = 0;                // percent, consensus form
+};
+std::vector<uint8_t> write_rd_table(const std::vector<RdEntry>& table);
+StatusOr<std::vector<RdEntry>> read_rd_table(const uint8_t* data, size_t size, uint32_t chunk_count);
+
+// CHNK payload: varint first unit, varint unit count, u8 flags, then the SPIHT bits of the
+// units, MSB first, zero-padded to a byte. With kChunkFiltered the units of blocks that the
+// session's frame skipping does not send are absent (server-side filtering).
+inline constexpr uint8_t kChunkFiltered = 1;
+struct ChunkHeader {
+  uint64_t first_unit = 0;
+  uint64_t unit_count = 0;
+  uint8_t flags = 0;
+  uint32_t k1 = 1, k2 = 1;  // present when filtered
+  size_t bits_offset = 0;   // byte offset of the bits within the payload
+};
+void write_chunk_header(std::vector<uint8_t>& out, const ChunkHeader& header);
+StatusOr<ChunkHeader> read_chunk_header(const uint8_t* data, size_t size, uint64_t total_units);
+
+}  // namespace mocast

@@ -1,0 +1,71 @@
+// What the encoder and the decoder must agree on to walk the embedded stream: the coded
+// segments, the blocks (one per segment and frame of its cluster), the order of the SPIHT
+// units, and the frame-skipping rule. Derived from the transmitted maps only, so both sides
+// build the same layout (codec/FORMAT.md, "Stream layout").
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "codec/analysis.h"
+
+namespace mocast {
+
+struct CodedSegment {
+  uint32_t cluster = 0;
+  std::vector<uint32_t> vertices;  // ascending (in the coded vertex numbering)
+  MotionClass motion_class = MotionClass::kDrastic;
+};
+
+// A block is the GFT coefficients of one segment in one frame of its cluster.
+struct Block {
+  uint32_t segment = 0;  // index into StreamLayout::segments
+  uint32_t frame = 0;    // global frame index
+  uint32_t rank = 0;     // position of the frame among its cluster's frames (0-based)
+};
+
+// One SPIHT pass (sorting + refinement) of one block at one bit plane.
+struct Unit {
+  uint32_t block = 0;
+  int plane = 0;
+};
+
+struct StreamLayout {
+  uint32_t num_vertices = 0;
+  uint32_t num_frames = 0;
+  std::vector<uint32_t> cluster_of_frame;           // F entries
+  std::vector<std::vector<uint32_t>> cluster_frames;  // ascending frames of each cluster
+  std::vector<CodedSegment> segments;               // cluster-major, then by smallest vertex
+  std::vector<Block> blocks;                        // segment-major, then by frame
+  std::vector<int8_t> block_top_plane;              // per block; -1 for an all-zero block
+  int top_plane = -1;                               // max over blocks
+
+  std::vector<Unit> units() const;
+};
+
+// Units in stream order: planes from the highest block top plane down to 0; within a plane,
+// blocks in order; a block takes part from its own top plane down.
+std::vector<Unit> stream_units(const std::vector<int8_t>& block_top_plane);
+
+// Builds clusters, segments and blocks from the per-frame cluster map and per-cluster vertex
+// labels (labels[c][v] = segment of vertex v in cluster c, segments numbered 0..S_c-1) and the
+// classes of the segments (cluster-major). block_top_plane is left empty.
+StreamLayout make_stream_layout(uint32_t num_vertices, const std::vector<uint32_t>& cluster_of_frame,
+                                const std::vector<std::vector<uint32_t>>& labels,
+                                const std::vector<MotionClass>& classes);
+
+// Frame skipping of a session (paper §7.4.1): drastic segments send every frame, gentle ones
+// every k1-th frame of their cluster, steady ones every k2-th (by rank within the cluster, so
+// a cluster's first frame is always sent). k <= 1 sends every frame.
+struct FrameSkip {
+  uint32_t k1 = 1;
+  uint32_t k2 = 1;
+  bool active() const { return k1 > 1 || k2 > 1; }
+};
+bool is_block_sent(const StreamLayout& layout, const Block& block, const FrameSkip& skip);
+
+// For a block not sent, the block of the same segment whose frame is nearest in time among
+// those sent (the earlier on a tie); a sent block maps to itself.
+uint32_t fill_source_block(const StreamLayout& layout, uint32_t block, const FrameSkip& skip);
+
+}  // namespace mocast

@@ -1,0 +1,241 @@
+// The codec end to end on the built-in sample: round trips with explicit error bounds,
+// embeddedness, the rate-distortion table, basis identity, determinism, truncation and
+// malformed input.
+#include <catch2/catch.hpp>
+#include <cstring>
+
+#include "codec/container.h"
+#include "codec/decoder.h"
+#include "codec/encoder.h"
+#include "codec/format_version.h"
+#include "codec/gft.h"
+#include "codec/mesh_graph.h"
+#include "common/bytes.h"
+#include "common/metrics.h"
+#include "common/sample.h"
+
+using namespace mocast;
+
+namespace {
+
+// A short sample (48 frames) so every test runs in well under a second.
+const Animation& small_sample() {
+  static const Animation anim = [] {
+    SampleOptions o;
+    o.walk_frames = 24;
+    o.idle_frames = 12;
+    o.walk_again_frames = 12;
+    o.gait_period = 12;
+    return make_sample_animation(o);
+  }();
+  return anim;
+}
+
+EncodeOptions small_options() {
+  EncodeOptions o;
+  o.analysis.clusters = 3;
+  o.analysis.segments = 4;
+  o.analysis.max_segment_size = 256;
+  return o;
+}
+
+const std::vector<uint8_t>& small_file() {
+  static const std::vector<uint8_t> file = [] {
+    auto encoded = encode_animation(small_sample(), small_options());
+    REQUIRE(encoded.ok());
+    return *encoded;
+  }();
+  return file;
+}
+
+}  // namespace
+
+TEST_CASE("complete stream meets the quantisation error bound", "[codec]") {
+  EncodeReport report;
+  auto encoded = encode_animation(small_sample(), small_options(), &report);
+  REQUIRE(encoded.ok());
+  auto decoded = decode_file(*encoded);
+  REQUIRE(decoded.ok());
+  auto m = compare_animations(small_sample(), *decoded);
+  REQUIRE(m.ok());
+  // Default step is 0.0005 of the diagonal: per coordinate the error is at most step / 2 plus
+  // float rounding, so the max vertex error is bounded by sqrt(3) * step / 2 per coefficient
+  // vector... in the vertex domain the bound is looser (an orthonormal transform spreads it),
+  // so bound the RMS, which is preserved exactly: RMS <= step / sqrt(12) * sqrt(3).
+  REQUIRE(m->rms_error <= 0.0005 * 0.5 + 1e-6);
+  REQUIRE(m->kg_error < 0.5);
+  REQUIRE(report.kg_error == Approx(m->kg_error).epsilon(1e-3).margin(1e-4));
+  REQUIRE(report.chunks >= 3);
+  REQUIRE(report.bpvf > 0);
+  REQUIRE(decoded->triangles.size() == small_sample().triangles.size());
+}
+
+TEST_CASE("every chunk lowers the error, and the table says by how much", "[codec]") {
+  const auto& file = small_file();
+  ProgressiveDecoder decoder;
+  REQUIRE(decoder.open(file.data(), file.size()).ok());
+  const auto& index = decoder.index();
+  REQUIRE(decoder.rd_table().size() == index.chunk_sections.size());
+  double previous = 1e9;
+  Animation decoded;
+  for (uint32_t c = 0; c < decoder.chunk_count(); ++c) {
+    if (c > 0) {
+      const SectionEntry& e = index.sections[index.chunk_sections[c]];
+      REQUIRE(decoder.add_chunk(file.data() + e.offset, size_t(e.length)).ok());
+    }
+    decoder.reconstruct(decoded);
+    const double kg = kg_error(small_sample(), decoded);
+    INFO("chunk " << c << " KG " << kg);
+    REQUIRE(kg <= previous + 1e-9);
+    REQUIRE(double(decoder.rd_table()[c].kg_error) == Approx(kg).epsilon(1e-3).margin(1e-4));
+    previous = kg;
+  }
+  REQUIRE(decoder.stream_ended());
+  // The base packet alone already gives a recognisable animation.
+  REQUIRE(decoder.rd_table().front().kg_error < 60.0f);
+  REQUIRE(decoder.rd_table().back().kg_error < 0.5f);
+}
+
+TEST_CASE("encoding is deterministic", "[codec]") {
+  auto again = encode_animation(small_sample(), small_options());
+  REQUIRE(again.ok());
+  REQUIRE(*again == small_file());
+}
+
+TEST_CASE("the decoder's GFT basis is identical to the encoder's", "[codec][gft]") {
+  const Animation& anim = small_sample();
+  const VertexAdjacency adjacency = build_vertex_adjacency(anim.num_vertices, anim.triangles);
+  std::vector<uint32_t> segment;
+  for (uint32_t v = 0; v < 200; ++v) segment.push_back(v);
+  const SegmentBasis a = build_segment_basis(adjacency, segment);
+  const std::vector<const std::vector<uint32_t>*> many(5, &segment);
+  const auto b = build_segment_bases(adjacency, many, 2);
+  for (const SegmentBasis& basis : b) {
+    REQUIRE(basis.vectors.rows() == a.vectors.rows());
+    REQUIRE(std::memcmp(basis.vectors.data(), a.vectors.data(), sizeof(double) * size_t(a.vectors.size())) == 0);
+  }
+  // Orthonormal, ascending eigenvalues, first eigenvalue ~0 for a connected piece.
+  const Eigen::MatrixXd gram = a.vectors.transpose() * a.vectors;
+  REQUIRE((gram - Eigen::MatrixXd::Identity(gram.rows(), gram.cols())).cwiseAbs().maxCoeff() < 1e-9);
+  for (size_t i = 1; i < a.eigenvalues.size(); ++i) REQUIRE(a.eigenvalues[i] >= a.eigenvalues[i - 1]);
+}
+
+TEST_CASE("repeated eigenvalues get a canonical basis", "[gft]") {
+  // A 4-cycle has eigenvalues 0, 2, 2, 4: the 2-dimensional eigenspace must come out the same
+  // whatever order the vertices are labelled in... here: the same twice, orthonormal, and the
+  // sign rule holds for every vector.
+  VertexAdjacency cycle;
+  cycle.offsets = {0, 2, 4, 6, 8};
+  cycle.neighbors = {1, 3, 0, 2, 1, 3, 0, 2};
+  const std::vector<uint32_t> all = {0, 1, 2, 3};
+  const SegmentBasis basis = build_segment_basis(cycle, all);
+  REQUIRE(basis.eigenvalues[1] == Approx(2.0));
+  REQUIRE(basis.eigenvalues[2] == Approx(2.0));
+  for (int k = 0; k < 4; ++k) {
+    // The format's sign rule: the lowest index among the entries of largest magnitude
+    // (within a relative 1e-9) is positive.
+    const Eigen::VectorXd v = basis.vectors.col(k);
+    const double max_abs = v.cwiseAbs().maxCoeff();
+    Eigen::Index arg = 0;
+    while (std::abs(v(arg)) < max_abs * (1 - 1e-9)) ++arg;
+    REQUIRE(v(arg) > 0);
+  }
+  const Eigen::MatrixXd gram = basis.vectors.transpose() * basis.vectors;
+  REQUIRE((gram - Eigen::MatrixXd::Identity(4, 4)).cwiseAbs().maxCoeff() < 1e-12);
+}
+
+TEST_CASE("every prefix decodes to a coarser animation or fails cleanly", "[codec][truncation]") {
+  const auto& file = small_file();
+  auto index = read_container_index(file.data(), file.size());
+  REQUIRE(index.ok());
+  const size_t base = size_t(index->base_end);
+  // Below the base: a clean kTruncated (or another specific error). From the base on: success.
+  const size_t stride = std::max<size_t>(1, file.size() / 400);
+  for (size_t length = 0; length <= file.size(); length += (length < base + 64 ? 1 : stride)) {
+    std::vector<uint8_t> prefix(file.begin(), file.begin() + std::ptrdiff_t(std::max<size_t>(length, 1)));
+    auto decoded = decode_file(prefix);
+    if (length < base) {
+      REQUIRE_FALSE(decoded.ok());
+    } else {
+      INFO("prefix " << length);
+      REQUIRE(decoded.ok());
+    }
+  }
+}
+
+TEST_CASE("a longer prefix is never worse", "[codec][truncation]") {
+  const auto& file = small_file();
+  auto index = read_container_index(file.data(), file.size());
+  REQUIRE(index.ok());
+  double previous = 1e9;
+  for (int i = 0; i <= 10; ++i) {
+    const size_t length = size_t(index->base_end) + (file.size() - size_t(index->base_end)) * size_t(i) / 10;
+    DecodeLimits limits;
+    limits.max_bytes = length;
+    auto decoded = decode_file(file, limits);
+    REQUIRE(decoded.ok());
+    const double kg = kg_error(small_sample(), *decoded);
+    REQUIRE(kg <= previous + 1e-9);
+    previous = kg;
+  }
+}
+
+TEST_CASE("malformed containers are rejected with specific errors", "[codec][reject]") {
+  const auto& file = small_file();
+  SECTION("bad magic") {
+    auto bad = file;
+    bad[0] = 'X';
+    auto r = decode_file(bad);
+    REQUIRE(r.status().code() == ErrorCode::kParse);
+  }
+  SECTION("future major version") {
+    auto bad = file;
+    bad[8] = uint8_t(kFormatMajor + 1);
+    auto r = decode_file(bad);
+    REQUIRE(r.status().code() == ErrorCode::kVersion);
+  }
+  SECTION("index CRC") {
+    auto bad = file;
+    bad[kContainerFixedHeader + 5] ^= 0x40;
+    auto r = decode_file(bad);
+    REQUIRE(r.status().code() == ErrorCode::kCorrupt);
+  }
+  SECTION("section CRC") {
+    auto bad = file;
+    auto index = read_container_index(file.data(), file.size());
+    const SectionEntry* meta = index->find(kSectionMaps);
+    bad[size_t(meta->offset) + 2] ^= 0x10;
+    auto r = decode_file(bad);
+    REQUIRE(r.status().code() == ErrorCode::kCorrupt);
+  }
+  SECTION("a section count larger than the data") {
+    auto bad = file;
+    const uint32_t count = 4000;
+    std::memcpy(bad.data() + 12, &count, 4);
+    auto r = decode_file(bad);
+    REQUIRE_FALSE(r.ok());
+    REQUIRE((r.status().code() == ErrorCode::kTruncated || r.status().code() == ErrorCode::kCorrupt));
+  }
+  SECTION("a section count beyond the hard limit") {
+    auto bad = file;
+    const uint32_t count = 1u << 30;
+    std::memcpy(bad.data() + 12, &count, 4);
+    auto r = decode_file(bad);
+    REQUIRE(r.status().code() == ErrorCode::kLimit);
+  }
+}
+
+TEST_CASE("frame skipping fills skipped frames from the same segment", "[codec][skip]") {
+  const auto& file = small_file();
+  DecodeLimits all;
+  auto full = decode_file(file, all);
+  DecodeLimits skip;
+  skip.options.skip = {2, 4};
+  auto skipped = decode_file(file, skip);
+  REQUIRE(full.ok());
+  REQUIRE(skipped.ok());
+  const double kg_full = kg_error(small_sample(), *full);
+  const double kg_skip = kg_error(small_sample(), *skipped);
+  REQUIRE(kg_skip >= kg_full);
+  REQUIRE(kg_skip < 100.0);  // filled frames are near their neighbours, not garbage
+}
