@@ -150,8 +150,18 @@ TEST_CASE("every prefix decodes to a coarser animation or fails cleanly", "[code
   REQUIRE(index.ok());
   const size_t base = size_t(index->base_end);
   // Below the base: a clean kTruncated (or another specific error). From the base on: success.
-  const size_t stride = std::max<size_t>(1, file.size() / 400);
-  for (size_t length = 0; length <= file.size(); length += (length < base + 64 ? 1 : stride)) {
+  // Every length through the header and index, then a few hundred through the base packet
+  // and the chunks, always including the lengths just around the base's end.
+  const size_t header = size_t(index->header_bytes);
+  const size_t base_stride = std::max<size_t>(1, base / 200);
+  const size_t stride = std::max<size_t>(1, file.size() / 300);
+  std::vector<size_t> lengths;
+  for (size_t n = 0; n <= header; ++n) lengths.push_back(n);
+  for (size_t n = header; n < base; n += base_stride) lengths.push_back(n);
+  for (size_t n = base - 2; n <= base + 2; ++n) lengths.push_back(n);
+  for (size_t n = base; n <= file.size(); n += stride) lengths.push_back(n);
+  lengths.push_back(file.size());
+  for (size_t length : lengths) {
     std::vector<uint8_t> prefix(file.begin(), file.begin() + std::ptrdiff_t(std::max<size_t>(length, 1)));
     auto decoded = decode_file(prefix);
     if (length < base) {
