@@ -3,6 +3,12 @@
 // (segment Laplacians), so its order rules are part of the format: the decoder rebuilds the
 // same graph from the same triangles and must get the same neighbour order.
 //
+// Why not OpenMesh: its half-edge structure refuses non-manifold faces (the MD2/MD3 and many
+// real meshes have them; OpenMesh drops such faces on add_face), and the GFT needs only vertex
+// adjacency with a neighbour order that is part of the format. A flat CSR array built from the
+// triangle list is exact for any triangle soup, deterministic and cache-friendly. For the same
+// reasons the OBJ reader is hand-written (OpenMesh's reader also merges or drops vertices).
+//
 // Thread safety: all functions are pure; a VertexAdjacency may be read from many threads.
 #pragma once
 
