@@ -56,7 +56,7 @@ struct AnalysisOptions {
   double lambda = 0.5;  // curvature weight in motion strength
   // Hard bound on the vertex count of a coded segment (keeps GFT eigensolves cheap); a larger
   // k-means segment is split. 0 = no bound.
-  uint32_t max_segment_size = 1024;
+  uint32_t max_segment_size = 256;
   // Connected pieces smaller than this are merged into a neighbouring segment.
   uint32_t min_segment_size = 16;
   int kmeans_restarts = 4;      // >= 1

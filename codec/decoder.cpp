@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <atomic>
 #include <map>
+#include <thread>
 
 #include "codec/connectivity.h"
 #include "codec/mesh_graph.h"
+#include "codec/temporal.h"
 #include "codec/vertex_order.h"
 #include "common/bytes.h"
 
@@ -33,6 +36,7 @@ struct ProgressiveDecoder::State {
   std::vector<SegmentBasis> bases;        // unique bases
   std::vector<uint32_t> basis_of_segment;
   std::vector<SpihtDecoder> blocks;
+  std::vector<std::vector<double>> rank_weights;  // per cluster: temporal_weights
   std::vector<bool> segment_dirty;
   std::vector<float> coded_positions;     // F * N * 3, coded numbering
   uint64_t next_unit = 0;
@@ -41,7 +45,10 @@ struct ProgressiveDecoder::State {
   DecoderTimes times;
   std::vector<std::pair<uint64_t, uint64_t>>* unit_bits = nullptr;
 
+  std::vector<uint32_t> first_block_of_segment;
+
   Status decode_chunk_payload(const uint8_t* payload, size_t size, bool truncated);
+  void reconstruct_segment(uint32_t segment);
 };
 
 ProgressiveDecoder::ProgressiveDecoder() = default;
@@ -129,7 +136,10 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
   for (const Block& block : s->layout.blocks) {
     s->blocks.emplace_back(uint32_t(s->layout.segments[block.segment].vertices.size()), 3);
   }
+  for (const auto& frames : s->layout.cluster_frames) s->rank_weights.push_back(temporal_weights(uint32_t(frames.size())));
   s->segment_dirty.assign(s->layout.segments.size(), true);
+  s->first_block_of_segment.assign(s->layout.segments.size(), 0);
+  for (uint32_t b = uint32_t(s->layout.blocks.size()); b-- > 0;) s->first_block_of_segment[s->layout.blocks[b].segment] = b;
   s->coded_positions.assign(size_t(h.num_frames) * h.num_vertices * 3, 0.0f);
 
   const SectionEntry& base_chunk = s->index.sections[s->index.chunk_sections[0]];
@@ -228,46 +238,66 @@ uint64_t ProgressiveDecoder::significant_coefficients() const {
   return total;
 }
 
+void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
+  const CodedSegment& segment = layout.segments[seg];
+  const SegmentBasis& basis = bases[basis_of_segment[seg]];
+  const uint32_t n = uint32_t(segment.vertices.size());
+  const uint32_t n_all = header.num_vertices;
+  const auto& frames = layout.cluster_frames[segment.cluster];
+  const auto& weights = rank_weights[segment.cluster];
+  const uint32_t first_block = first_block_of_segment[seg];
+  // Per rank: dequantised spectrum -> vertex domain, multiplying only the band up to the last
+  // non-zero coefficient (fine temporal levels have short bands). Then the temporal inverse,
+  // which is linear, runs on positions. A block the session skips stays zero, so its frame
+  // comes back as the temporal interpolation of the nearest sent ones.
+  Eigen::MatrixXd positions = Eigen::MatrixXd::Zero(n, 3 * Eigen::Index(frames.size()));
+  Eigen::MatrixXd spectrum(n, 3);
+  std::vector<int32_t> coefficients(size_t(n) * 3);
+  for (uint32_t r = 0; r < frames.size(); ++r) {
+    const uint32_t block = first_block + r;
+    if (!is_block_sent(layout, layout.blocks[block], options.skip)) continue;
+    blocks[block].reconstruct(coefficients.data());
+    const double scale = header.step / weights[r];
+    uint32_t band = 0;
+    for (uint32_t i = 0; i < n; ++i) {
+      for (int k = 0; k < 3; ++k) {
+        const int32_t q = coefficients[size_t(i) * 3 + size_t(k)];
+        spectrum(i, k) = double(q) * scale;
+        if (q != 0) band = i + 1;
+      }
+    }
+    if (band > 0) positions.middleCols(3 * r, 3).noalias() = basis.vectors.leftCols(band) * spectrum.topRows(band);
+  }
+  temporal_inverse(positions, uint32_t(frames.size()));
+  for (uint32_t r = 0; r < frames.size(); ++r) {
+    float* frame = coded_positions.data() + size_t(frames[r]) * n_all * 3;
+    for (uint32_t i = 0; i < n; ++i) {
+      float* p = frame + size_t(segment.vertices[i]) * 3;
+      for (int k = 0; k < 3; ++k) p[k] = float(positions(i, 3 * r + k));
+    }
+  }
+}
+
 void ProgressiveDecoder::reconstruct(Animation& out) {
   State& s = *state_;
   const auto start = std::chrono::steady_clock::now();
   const uint32_t n_all = s.header.num_vertices;
-  std::vector<int32_t> coefficients;
+  std::vector<uint32_t> dirty;
   for (uint32_t seg = 0; seg < s.layout.segments.size(); ++seg) {
-    if (!s.segment_dirty[seg]) continue;
+    if (s.segment_dirty[seg]) dirty.push_back(seg);
     s.segment_dirty[seg] = false;
-    const CodedSegment& segment = s.layout.segments[seg];
-    const SegmentBasis& basis = s.bases[s.basis_of_segment[seg]];
-    const uint32_t n = uint32_t(segment.vertices.size());
-    const auto& frames = s.layout.cluster_frames[segment.cluster];
-    // Blocks of a segment are contiguous, by rank.
-    uint32_t first_block = 0;
-    while (s.layout.blocks[first_block].segment != seg) ++first_block;
-    // Coefficient matrix: n rows, 3 columns per frame; only the band with non-zero rows is
-    // multiplied (high frequencies are mostly zero until late refinement).
-    Eigen::MatrixXd coeff(n, 3 * frames.size());
-    uint32_t band = 0;
-    coefficients.resize(size_t(n) * 3);
-    for (uint32_t r = 0; r < frames.size(); ++r) {
-      const uint32_t source = fill_source_block(s.layout, first_block + r, s.options.skip);
-      s.blocks[source].reconstruct(coefficients.data());
-      for (uint32_t i = 0; i < n; ++i) {
-        for (int k = 0; k < 3; ++k) {
-          const int32_t q = coefficients[size_t(i) * 3 + size_t(k)];
-          coeff(i, 3 * r + k) = double(q) * s.header.step;
-          if (q != 0) band = std::max(band, i + 1);
-        }
-      }
-    }
-    const Eigen::MatrixXd positions = basis.vectors.leftCols(band) * coeff.topRows(band);
-    for (uint32_t r = 0; r < frames.size(); ++r) {
-      float* frame = s.coded_positions.data() + size_t(frames[r]) * n_all * 3;
-      for (uint32_t i = 0; i < n; ++i) {
-        float* p = frame + size_t(segment.vertices[i]) * 3;
-        for (int k = 0; k < 3; ++k) p[k] = band ? float(positions(i, 3 * r + k)) : 0.0f;
-      }
-    }
   }
+  // Segments write disjoint vertices of their cluster's frames: they run in parallel.
+  int threads = s.options.threads > 0 ? s.options.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  threads = std::min<int>(threads, int(dirty.size()));
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t k; (k = next.fetch_add(1)) < dirty.size();) s.reconstruct_segment(dirty[k]);
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
   out.name = s.header.name;
   out.source_format = "mocast";
   out.frame_rate = s.header.frame_rate;
@@ -289,19 +319,26 @@ void ProgressiveDecoder::reconstruct(Animation& out) {
   s.times.reconstruct_s = seconds_since(start);
 }
 
-StatusOr<Animation> decode_file(const std::vector<uint8_t>& file, const DecodeLimits& limits) {
+StatusOr<Animation> decode_file(const std::vector<uint8_t>& file, const DecodeLimits& limits, DecodeSummary* summary) {
   const size_t available = limits.max_bytes ? std::min<uint64_t>(limits.max_bytes, file.size()) : file.size();
   ProgressiveDecoder decoder;
   MOCAST_RETURN_IF_ERROR(decoder.open(file.data(), available, limits.options));
   const ContainerIndex& index = decoder.index();
+  uint64_t used = index.base_end;
   while (!decoder.stream_ended() && (limits.max_chunks == 0 || decoder.chunks_received() < limits.max_chunks)) {
     const SectionEntry& e = index.sections[index.chunk_sections[decoder.chunks_received()]];
     if (e.offset >= available) break;
     const size_t length = size_t(std::min<uint64_t>(e.length, available - e.offset));
     MOCAST_RETURN_IF_ERROR(decoder.add_chunk(file.data() + e.offset, length));
+    used = e.offset + length;
   }
   Animation out;
   decoder.reconstruct(out);
+  if (summary) {
+    summary->bytes_used = used;
+    summary->chunks = decoder.chunks_received();
+    summary->times = decoder.times();
+  }
   return out;
 }
 

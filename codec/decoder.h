@@ -90,7 +90,15 @@ struct DecodeLimits {
   DecoderOptions options;
 };
 
+// What decode_file used and how long it took.
+struct DecodeSummary {
+  uint64_t bytes_used = 0;  // base packet plus the chunk bytes fed to the decoder
+  uint32_t chunks = 0;      // chunks decoded, the base's included
+  DecoderTimes times;
+};
+
 // Decodes a whole file (or a prefix of it) to an animation.
-StatusOr<Animation> decode_file(const std::vector<uint8_t>& file, const DecodeLimits& limits = {});
+StatusOr<Animation> decode_file(const std::vector<uint8_t>& file, const DecodeLimits& limits = {},
+                                DecodeSummary* summary = nullptr);
 
 }  // namespace mocast

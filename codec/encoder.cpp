@@ -13,6 +13,7 @@
 #include "codec/spiht.h"
 #include "codec/stream_header.h"
 #include "codec/stream_layout.h"
+#include "codec/temporal.h"
 #include "codec/vertex_order.h"
 #include "common/bitio.h"
 #include "common/metrics.h"
@@ -32,7 +33,9 @@ struct Transformed {
   AnalysisResult analysis;
   StreamMaps maps;                          // without block planes
   StreamLayout layout;
-  std::vector<Eigen::MatrixXd> coefficients;  // per segment: n x (3 * cluster frames)
+  // Per segment: n x (3 * cluster frames) weighted temporal coefficients of the GFT spectrum.
+  std::vector<Eigen::MatrixXd> coefficients;
+  std::vector<std::vector<double>> rank_weights;  // per cluster: temporal_weights
   double signal_energy = 0;                  // ||B - E(B)||^2 for the KG error
 };
 
@@ -82,7 +85,9 @@ Status transform(const Animation& anim, const EncodeOptions& options, Transforme
   const std::vector<SegmentBasis> bases = build_segment_bases(adjacency, to_build, options.threads);
   report.basis_s = seconds_since(basis_start);
 
-  // Forward GFT of every frame of every segment: G = V^T X.
+  // Forward GFT of every frame of every segment, G = V^T X, then the temporal transform over
+  // the cluster's frames and the per-rank weights (codec/temporal.h).
+  for (const auto& frames : t.layout.cluster_frames) t.rank_weights.push_back(temporal_weights(uint32_t(frames.size())));
   for (uint32_t s = 0; s < t.layout.segments.size(); ++s) {
     const CodedSegment& segment = t.layout.segments[s];
     const auto& frames = t.layout.cluster_frames[segment.cluster];
@@ -93,7 +98,11 @@ Status transform(const Animation& anim, const EncodeOptions& options, Transforme
         for (int k = 0; k < 3; ++k) x(i, 3 * r + k) = p[k];
       }
     }
-    t.coefficients.push_back(bases[basis_of_segment[s]].vectors.transpose() * x);
+    Eigen::MatrixXd g = bases[basis_of_segment[s]].vectors.transpose() * x;
+    temporal_forward(g, uint32_t(frames.size()));
+    const auto& weights = t.rank_weights[segment.cluster];
+    for (uint32_t r = 0; r < frames.size(); ++r) g.middleCols(3 * r, 3) *= weights[r];
+    t.coefficients.push_back(std::move(g));
   }
   // ||B - E(B)||^2, the KG error's denominator.
   for (uint32_t f = 0; f < anim.num_frames; ++f) {
@@ -117,32 +126,39 @@ struct Quantised {
   uint64_t nonzero = 0;
 };
 
-// Quantises every coefficient with `step`. The basis is orthonormal, so the complete stream's
-// position error equals the coefficient error: KG without decoding.
+// Quantises every coefficient with `step`. The error of the complete stream is measured in
+// the frame domain: the GFT is orthonormal, so undoing the weights and the temporal transform
+// of the coefficient error gives the position error exactly, without decoding.
 Quantised quantise(const Transformed& t, double step) {
   Quantised q;
   double error = 0;
   q.blocks.resize(t.layout.blocks.size());
   q.top_plane.resize(t.layout.blocks.size());
-  for (uint32_t b = 0; b < t.layout.blocks.size(); ++b) {
-    const Block& block = t.layout.blocks[b];
-    const Eigen::MatrixXd& g = t.coefficients[block.segment];
+  uint32_t b = 0;
+  for (uint32_t s = 0; s < t.layout.segments.size(); ++s) {
+    const Eigen::MatrixXd& g = t.coefficients[s];
     const uint32_t n = uint32_t(g.rows());
-    std::vector<int32_t>& out = q.blocks[b];
-    out.resize(size_t(n) * 3);
-    for (uint32_t i = 0; i < n; ++i) {
-      bool nonzero = false;
-      for (int k = 0; k < 3; ++k) {
-        const double value = g(i, 3 * block.rank + k) / step;
-        const double rounded = std::clamp(std::nearbyint(value), -1073741823.0, 1073741823.0);
-        out[size_t(i) * 3 + size_t(k)] = int32_t(rounded);
-        nonzero |= rounded != 0;
-        const double e = (value - rounded) * step;
-        error += e * e;
+    const uint32_t count = uint32_t(g.cols() / 3);
+    const auto& weights = t.rank_weights[t.layout.segments[s].cluster];
+    Eigen::MatrixXd residual(g.rows(), g.cols());
+    for (uint32_t r = 0; r < count; ++r, ++b) {
+      std::vector<int32_t>& out = q.blocks[b];
+      out.resize(size_t(n) * 3);
+      for (uint32_t i = 0; i < n; ++i) {
+        bool nonzero = false;
+        for (int k = 0; k < 3; ++k) {
+          const double value = g(i, 3 * r + k) / step;
+          const double rounded = std::clamp(std::nearbyint(value), -1073741823.0, 1073741823.0);
+          out[size_t(i) * 3 + size_t(k)] = int32_t(rounded);
+          nonzero |= rounded != 0;
+          residual(i, 3 * r + k) = (value - rounded) * step / weights[r];
+        }
+        q.nonzero += nonzero;
       }
-      q.nonzero += nonzero;
+      q.top_plane[b] = int8_t(spiht_top_plane(out.data(), n, 3));
     }
-    q.top_plane[b] = int8_t(spiht_top_plane(out.data(), n, 3));
+    temporal_inverse(residual, count);
+    error += residual.squaredNorm();
   }
   q.kg_error = t.signal_energy > 0 ? 100.0 * std::sqrt(error / t.signal_energy) : 0.0;
   return q;
@@ -302,6 +318,39 @@ StatusOr<std::vector<RdEntry>> measure_rd(const Animation& reference, const std:
   return table;
 }
 
+// Bits of the embedded stream plus the side information at `step`.
+uint64_t stream_bits(const Transformed& t, const EncodeOptions& options, double step) {
+  const EmbeddedStream e = encode_embedded(t.layout, quantise(t, step));
+  const uint64_t side_bytes = t.connectivity.size() + write_maps(t.maps).size() +
+                              (options.store_vertex_order ? write_vertex_order(t.new_to_old).size() : 0);
+  return e.unit_start.back() + 8 * side_bytes;
+}
+
+// The quantisation step: given, from a target KG error (the complete stream's error grows with
+// the step: bisection in log space) or a target rate (the size falls as the step grows), or
+// the default fraction of the bounding-box diagonal.
+double choose_step(const Transformed& t, const EncodeOptions& options, double diagonal, const Animation& anim) {
+  if (options.step > 0) return options.step;
+  if (options.target_kg > 0) {
+    double lo = diagonal * 1e-7, hi = diagonal * 0.5;
+    for (int i = 0; i < 40 && hi / lo > 1.01; ++i) {
+      const double mid = std::sqrt(lo * hi);
+      (quantise(t, mid).kg_error <= options.target_kg ? lo : hi) = mid;
+    }
+    return lo;
+  }
+  if (options.target_bpvf > 0) {
+    const double budget_bits = options.target_bpvf * double(anim.num_vertices) * anim.num_frames;
+    double lo = diagonal * 1e-7, hi = diagonal * 0.5;
+    for (int i = 0; i < 24 && hi / lo > 1.02; ++i) {
+      const double mid = std::sqrt(lo * hi);
+      (double(stream_bits(t, options, mid)) > budget_bits ? lo : hi) = mid;
+    }
+    return hi;
+  }
+  return options.step_fraction * diagonal;
+}
+
 }  // namespace
 
 StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const EncodeOptions& options,
@@ -315,39 +364,40 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
   if (!(options.base_fraction > 0 && options.base_fraction <= 1) || !(options.chunk_fraction > 0 && options.chunk_fraction <= 1)) {
     return make_error(ErrorCode::kUsage, "base and chunk fractions must be in (0, 1]");
   }
-  Transformed t;
-  MOCAST_RETURN_IF_ERROR(transform(anim, options, t, report));
-  const auto coding_start = Clock::now();
-
   const double diagonal = std::max(bounding_box(anim).diagonal(), 1e-12);
-  double step = options.step > 0 ? options.step : options.step_fraction * diagonal;
-  if (options.target_kg > 0) {
-    // The complete stream's KG error grows with the step: bisection in log space.
-    double lo = diagonal * 1e-7, hi = diagonal * 0.5;
-    for (int i = 0; i < 40 && hi / lo > 1.01; ++i) {
-      const double mid = std::sqrt(lo * hi);
-      (quantise(t, mid).kg_error <= options.target_kg ? lo : hi) = mid;
+  // The number of temporal clusters, when automatic, is chosen by rate: the analysis proposes
+  // one (codec/analysis.h, choose_clusters), and one cluster (the whole sequence in time order,
+  // which the temporal transform likes best) is tried beside it; the smaller stream at the same
+  // quality wins.
+  Transformed t;
+  double step = 0;
+  uint64_t best_bits = 0;
+  std::vector<int> candidates = {options.analysis.clusters};
+  for (size_t c = 0; c < candidates.size(); ++c) {
+    EncodeOptions candidate_options = options;
+    candidate_options.analysis.clusters = candidates[c];
+    Transformed candidate;
+    EncodeReport candidate_report;
+    MOCAST_RETURN_IF_ERROR(transform(anim, candidate_options, candidate, candidate_report));
+    const auto coding_start = Clock::now();
+    const double candidate_step = choose_step(candidate, options, diagonal, anim);
+    const uint64_t bits = stream_bits(candidate, options, candidate_step);
+    candidate_report.coding_s = seconds_since(coding_start);
+    if (c == 0 || bits < best_bits) {
+      report = candidate_report;
+      best_bits = bits;
+      t = std::move(candidate);
+      step = candidate_step;
     }
-    step = lo;
-  } else if (options.target_bpvf > 0) {
-    // The rate falls as the step grows: bisection on the size of the embedded stream.
-    const double budget_bits = options.target_bpvf * double(anim.num_vertices) * anim.num_frames;
-    double lo = diagonal * 1e-7, hi = diagonal * 0.5;
-    for (int i = 0; i < 24 && hi / lo > 1.02; ++i) {
-      const double mid = std::sqrt(lo * hi);
-      const EmbeddedStream e = encode_embedded(t.layout, quantise(t, mid));
-      // Side information is roughly constant in the step; count it with the stream.
-      const double side_bits = 8.0 * double(t.connectivity.size() + write_maps(t.maps).size() +
-                                            (options.store_vertex_order ? write_vertex_order(t.new_to_old).size() : 0));
-      (double(e.unit_start.back()) + side_bits > budget_bits ? lo : hi) = mid;
-    }
-    step = hi;
+    if (options.analysis.clusters == 0 && c == 0 && t.analysis.chosen_clusters != 1) candidates.push_back(1);
   }
+  const auto coding_start = Clock::now();
   if (options.progress) options.progress("coding", 0);
+  const double candidates_coding_s = report.coding_s;
   const Quantised q = quantise(t, step);
   const EmbeddedStream e = encode_embedded(t.layout, q);
   const std::vector<size_t> cuts = chunk_cuts(e, options, q.nonzero);
-  report.coding_s = seconds_since(coding_start);
+  report.coding_s = candidates_coding_s + seconds_since(coding_start);
 
   const auto rd_start = Clock::now();
   Assembled draft = assemble(anim, options, t, q, e, cuts, step, {}, report);

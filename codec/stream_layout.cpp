@@ -1,5 +1,7 @@
 #include "codec/stream_layout.h"
 
+#include "codec/temporal.h"
+
 #include <cassert>
 #include <algorithm>
 #include <cstdlib>
@@ -63,22 +65,7 @@ uint32_t skip_of(const CodedSegment& segment, const FrameSkip& skip) {
 }  // namespace
 
 bool is_block_sent(const StreamLayout& layout, const Block& block, const FrameSkip& skip) {
-  return block.rank % skip_of(layout.segments[block.segment], skip) == 0;
-}
-
-uint32_t fill_source_block(const StreamLayout& layout, uint32_t block_index, const FrameSkip& skip) {
-  const Block& block = layout.blocks[block_index];
-  const uint32_t k = skip_of(layout.segments[block.segment], skip);
-  if (block.rank % k == 0) return block_index;
-  // Blocks of one segment are contiguous and ordered by rank, so rank r is at index - rank + r.
-  const uint32_t first = block_index - block.rank;
-  const uint32_t cluster_size = uint32_t(layout.cluster_frames[layout.segments[block.segment].cluster].size());
-  const uint32_t before = block.rank - block.rank % k;
-  const uint32_t after = before + k;
-  if (after >= cluster_size) return first + before;
-  const uint32_t frame_before = layout.blocks[first + before].frame;
-  const uint32_t frame_after = layout.blocks[first + after].frame;
-  return (block.frame - frame_before <= frame_after - block.frame) ? first + before : first + after;
+  return block.rank % temporal_spacing(skip_of(layout.segments[block.segment], skip)) == 0;
 }
 
 }  // namespace mocast

@@ -54,18 +54,17 @@ StreamLayout make_stream_layout(uint32_t num_vertices, const std::vector<uint32_
                                 const std::vector<std::vector<uint32_t>>& labels,
                                 const std::vector<MotionClass>& classes);
 
-// Frame skipping of a session (paper §7.4.1): drastic segments send every frame, gentle ones
-// every k1-th frame of their cluster, steady ones every k2-th (by rank within the cluster, so
-// a cluster's first frame is always sent). k <= 1 sends every frame.
+// Frame skipping of a session (paper §7.4.1): drastic segments send every frame of their
+// cluster, gentle ones every k1-th, steady ones every k2-th, counted by rank within the cluster
+// (so a cluster's first frame is always sent). The temporal transform can serve spacings that
+// are powers of two: k is rounded down to one (k = 3 sends every 2nd frame), never up, so a
+// session never gets fewer frames than it asked for. k <= 1 sends every frame. The frames in
+// between are rebuilt as the temporal interpolation of the sent ones of the same segment.
 struct FrameSkip {
   uint32_t k1 = 1;
   uint32_t k2 = 1;
   bool active() const { return k1 > 1 || k2 > 1; }
 };
 bool is_block_sent(const StreamLayout& layout, const Block& block, const FrameSkip& skip);
-
-// For a block not sent, the block of the same segment whose frame is nearest in time among
-// those sent (the earlier on a tie); a sent block maps to itself.
-uint32_t fill_source_block(const StreamLayout& layout, uint32_t block, const FrameSkip& skip);
 
 }  // namespace mocast

@@ -29,13 +29,14 @@ int run_decode(const DecodeCliOptions& opts) {
   limits.max_bytes = opts.bytes;
   limits.options.skip = {opts.k1, opts.k2};
   const auto start = std::chrono::steady_clock::now();
-  auto anim = decode_file(*file, limits);
+  DecodeSummary summary;
+  auto anim = decode_file(*file, limits, &summary);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!anim.ok()) return report_error("decode", anim.status());
   WriteOptions write;
   write.overwrite = opts.force;
   if (Status s = write_animation(*anim, opts.output, write); !s.ok()) return report_error("decode", s);
-  const uint64_t used = opts.bytes ? std::min<uint64_t>(opts.bytes, file->size()) : file->size();
+  const uint64_t used = summary.bytes_used;
   const double bpvf = bits_per_vertex_frame(used, anim->num_vertices, anim->num_frames);
   if (opts.json) {
     nlohmann::json j;
@@ -45,10 +46,16 @@ int run_decode(const DecodeCliOptions& opts) {
     j["bytes_used"] = used;
     j["bpvf"] = bpvf;
     j["seconds"] = seconds;
+    j["chunks"] = summary.chunks;
+    j["parse_seconds"] = summary.times.parse_s;
+    j["basis_seconds"] = summary.times.basis_s;
+    j["spiht_seconds"] = summary.times.spiht_s;
+    j["reconstruct_seconds"] = summary.times.reconstruct_s;
     std::printf("%s\n", j.dump(2).c_str());
   } else {
-    std::printf("%s: %u vertices, %u frames from %llu bytes (%.4f bpvf), %.3f s\n", opts.output.c_str(),
-                anim->num_vertices, anim->num_frames, static_cast<unsigned long long>(used), bpvf, seconds);
+    std::printf("%s: %u vertices, %u frames from %llu bytes (%u chunks, %.4f bpvf), %.3f s (bases %.3f s)\n",
+                opts.output.c_str(), anim->num_vertices, anim->num_frames, static_cast<unsigned long long>(used),
+                summary.chunks, bpvf, seconds, summary.times.basis_s);
   }
   return kExitOk;
 }
