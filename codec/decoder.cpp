@@ -34,6 +34,7 @@ struct ProgressiveDecoder::State {
   std::vector<uint32_t> output_triangles;
   std::vector<uint32_t> new_to_old;       // empty when the order is not restored
   std::vector<SegmentBasis> bases;        // unique bases
+  std::vector<Eigen::MatrixXf> float_bases;  // the same in single precision, for synthesis
   std::vector<uint32_t> basis_of_segment;
   std::vector<SpihtDecoder> blocks;
   std::vector<std::vector<double>> rank_weights;  // per cluster: temporal_weights
@@ -130,6 +131,8 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
     s->basis_of_segment.push_back(it->second);
   }
   s->bases = build_segment_bases(adjacency, to_build, options.threads);
+  // Synthesis runs in single precision (the output is float anyway): half the memory traffic.
+  for (const SegmentBasis& basis : s->bases) s->float_bases.push_back(basis.vectors.cast<float>());
   s->times.basis_s = seconds_since(basis_start);
 
   s->blocks.reserve(s->layout.blocks.size());
@@ -240,7 +243,7 @@ uint64_t ProgressiveDecoder::significant_coefficients() const {
 
 void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
   const CodedSegment& segment = layout.segments[seg];
-  const SegmentBasis& basis = bases[basis_of_segment[seg]];
+  const Eigen::MatrixXf& basis = float_bases[basis_of_segment[seg]];
   const uint32_t n = uint32_t(segment.vertices.size());
   const uint32_t n_all = header.num_vertices;
   const auto& frames = layout.cluster_frames[segment.cluster];
@@ -251,7 +254,7 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
   // which is linear, runs on positions. A block the session skips stays zero, so its frame
   // comes back as the temporal interpolation of the nearest sent ones.
   Eigen::MatrixXd positions = Eigen::MatrixXd::Zero(n, 3 * Eigen::Index(frames.size()));
-  Eigen::MatrixXd spectrum(n, 3);
+  Eigen::MatrixXf spectrum(n, 3);
   std::vector<int32_t> coefficients(size_t(n) * 3);
   for (uint32_t r = 0; r < frames.size(); ++r) {
     const uint32_t block = first_block + r;
@@ -262,11 +265,11 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
     for (uint32_t i = 0; i < n; ++i) {
       for (int k = 0; k < 3; ++k) {
         const int32_t q = coefficients[size_t(i) * 3 + size_t(k)];
-        spectrum(i, k) = double(q) * scale;
+        spectrum(i, k) = float(double(q) * scale);
         if (q != 0) band = i + 1;
       }
     }
-    if (band > 0) positions.middleCols(3 * r, 3).noalias() = basis.vectors.leftCols(band) * spectrum.topRows(band);
+    if (band > 0) positions.middleCols(3 * r, 3) = (basis.leftCols(band) * spectrum.topRows(band)).cast<double>();
   }
   temporal_inverse(positions, uint32_t(frames.size()));
   for (uint32_t r = 0; r < frames.size(); ++r) {

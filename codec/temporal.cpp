@@ -9,16 +9,20 @@ namespace {
 // Highest level: the smallest L with 2^L >= count.
 int top_level(uint32_t count) { return count <= 1 ? 0 : int(std::bit_width(count - 1)); }
 
-// Adds (sign = +1) or subtracts (sign = -1) the prediction of rank r at spacing h from `from`.
+// Adds (sign = +1) or subtracts (sign = -1) the prediction of rank r at spacing h from `from`:
+// the cubic (4-tap, -1/16 9/16 9/16 -1/16) interpolation where ranks r - 3h and r + 3h exist,
+// the linear one where only r - h and r + h do, else the left neighbour.
 void apply_prediction(Eigen::MatrixXd& to, const Eigen::MatrixXd& from, uint32_t r, uint32_t h, uint32_t count,
                       double sign) {
-  const Eigen::Index rows = to.rows();
-  if (r + h < count) {
-    to.middleCols(3 * r, 3) += sign * 0.5 * (from.middleCols(3 * (r - h), 3) + from.middleCols(3 * (r + h), 3));
+  auto at = [&](uint32_t rank) { return from.middleCols(3 * rank, 3); };
+  auto target = to.middleCols(3 * r, 3);
+  if (r >= 3 * h && r + 3 * h < count) {
+    target += sign * ((9.0 / 16.0) * (at(r - h) + at(r + h)) - (1.0 / 16.0) * (at(r - 3 * h) + at(r + 3 * h)));
+  } else if (r + h < count) {
+    target += sign * 0.5 * (at(r - h) + at(r + h));
   } else {
-    to.middleCols(3 * r, 3) += sign * from.middleCols(3 * (r - h), 3);
+    target += sign * at(r - h);
   }
-  (void)rows;
 }
 
 }  // namespace

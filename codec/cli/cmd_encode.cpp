@@ -102,8 +102,17 @@ void add_encode_command(CLI::App& parent, CommandRunner& run) {
   sub->add_option("--segments", opts->encode.analysis.segments, "Segments S per cluster (0 = automatic)")->check(CLI::NonNegativeNumber);
   sub->add_option("--alpha", opts->encode.analysis.alpha, "Geometry weight of the segmentation")->check(CLI::Range(0.0, 1.0));
   sub->add_option("--max-segment", opts->encode.analysis.max_segment_size, "Largest coded segment (vertices)");
-  sub->add_option("--base", opts->base_percent, "Percent of the coefficients in the base packet")->check(CLI::Range(0.001, 100.0));
-  sub->add_option("--chunk", opts->chunk_percent, "Percent of the coefficients per refinement chunk")->check(CLI::Range(0.001, 100.0));
+  // "2" and "2%" both mean two percent.
+  const auto strip_percent = [](std::string value) {
+    if (!value.empty() && value.back() == '%') value.pop_back();
+    return value;
+  };
+  sub->add_option("--base", opts->base_percent, "Percent of the coefficients in the base packet (e.g. 2%)")
+      ->transform(strip_percent)
+      ->check(CLI::Range(0.001, 100.0));
+  sub->add_option("--chunk", opts->chunk_percent, "Percent of the coefficients per refinement chunk (e.g. 20%)")
+      ->transform(strip_percent)
+      ->check(CLI::Range(0.001, 100.0));
   sub->add_option("--chunk-bytes", opts->encode.chunk_bytes, "Cut refinement chunks by size instead");
   auto* kg = sub->add_option("--target-kg", opts->encode.target_kg, "KG error (percent) of the complete stream")->check(CLI::PositiveNumber);
   sub->add_option("--target-bpvf", opts->encode.target_bpvf, "Bits per vertex per frame of the file")->check(CLI::PositiveNumber)->excludes(kg);
