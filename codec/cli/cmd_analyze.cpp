@@ -224,9 +224,7 @@ void add_analyze_command(CLI::App& parent, CommandRunner& run) {
   sub->add_option("--curve", opts->curve,
                   "Write the motion strength curve as CSV (frame,strength,cluster)");
   sub->add_flag("--force", opts->force, "Overwrite existing --colors / --curve files");
-  sub->add_option("--fps", opts->read.gltf_frame_rate, "glTF bake rate (frames per second)");
-  sub->add_option("--md3-surface", opts->read.md3_surface, "MD3 surface to take (-1 merges all)");
-  sub->add_option("--connectivity", opts->read.connectivity_obj, "OBJ giving the faces of a .pc2");
+  add_read_options(sub, opts->read);
   sub->add_flag("--json", opts->json, "Machine-readable output");
   sub->callback([&run, opts] { run = [opts] { return run_analyze(*opts); }; });
 }

@@ -14,7 +14,6 @@ namespace {
 struct ConvertOptions {
   std::string input;
   std::string output;
-  float fps = 0;  // 0: each format's default
   ReadOptions read;
   bool force = false;
   bool json = false;
@@ -25,12 +24,6 @@ const char* output_format_name(const std::string& output) {
 }
 
 int run_convert(ConvertOptions opts) {
-  if (opts.fps != 0) {
-    if (!(opts.fps > 0)) return report_error("convert", make_error(ErrorCode::kUsage, "--fps must be positive"));
-    // Baking rate for glTF, and the rate given to formats that carry none (OBJ, PC2).
-    opts.read.gltf_frame_rate = opts.fps;
-    opts.read.default_frame_rate = opts.fps;
-  }
   const auto start = std::chrono::steady_clock::now();
   auto anim = load_animation(opts.input, opts.read);
   if (!anim.ok()) return report_error("convert", anim.status());
@@ -76,10 +69,7 @@ void add_convert_command(CLI::App& parent, CommandRunner& run) {
   sub->add_option("output", opts->output,
                   "Output: a .pc2 file (plus <stem>.obj beside it) or a folder of OBJ frames")
       ->required();
-  sub->add_option("--fps", opts->fps,
-                  "Frames per second: glTF bake rate, and the rate given to OBJ/PC2 input");
-  sub->add_option("--md3-surface", opts->read.md3_surface, "MD3 surface to take (-1 merges all)");
-  sub->add_option("--connectivity", opts->read.connectivity_obj, "OBJ giving the faces of a .pc2");
+  add_read_options(sub, opts->read);
   sub->add_flag("--force", opts->force, "Replace an existing output");
   sub->add_flag("--json", opts->json, "Machine-readable output");
   sub->callback([&run, opts] { run = [opts] { return run_convert(*opts); }; });

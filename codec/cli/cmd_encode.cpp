@@ -119,9 +119,7 @@ void add_encode_command(CLI::App& parent, CommandRunner& run) {
   sub->add_option("--step", opts->encode.step, "Absolute quantisation step (overrides the default)")->check(CLI::PositiveNumber);
   sub->add_option("--threads", opts->encode.threads, "Threads (0 = all cores)");
   sub->add_flag("--no-vertex-order", opts->no_vertex_order, "Do not store the input vertex order");
-  sub->add_option("--fps", opts->read.gltf_frame_rate, "glTF bake rate (frames per second)");
-  sub->add_option("--md3-surface", opts->read.md3_surface, "MD3 surface to take (-1 merges all)");
-  sub->add_option("--connectivity", opts->read.connectivity_obj, "OBJ giving the faces of a .pc2");
+  add_read_options(sub, opts->read);
   sub->add_flag("-f,--force", opts->force, "Overwrite the output");
   sub->add_flag("--json", opts->json, "Machine-readable summary");
   sub->callback([&run, opts] { run = [opts] { return run_encode(*opts); }; });

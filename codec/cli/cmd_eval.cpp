@@ -50,7 +50,7 @@ void add_eval_command(CLI::App& parent, CommandRunner& run) {
   CLI::App* sub = parent.add_subcommand("eval", "Compare a decoded animation with its original (KG, RMS, max, STED)");
   sub->add_option("original", opts->original, "The original animation (any input format, or sample:)")->required();
   sub->add_option("decoded", opts->decoded, "The decoded animation (any input format or a .mocast file)")->required();
-  sub->add_option("--connectivity", opts->read.connectivity_obj, "OBJ giving the faces of a .pc2");
+  add_read_options(sub, opts->read);
   sub->add_option("--sted-dt", opts->sted.time_step_fraction, "STED time step as a fraction of the bbox diagonal");
   sub->add_option("--sted-c", opts->sted.temporal_weight, "STED weight of the temporal part");
   sub->add_flag("--json", opts->json, "Machine-readable output");

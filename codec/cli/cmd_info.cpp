@@ -117,9 +117,7 @@ void add_info_command(CLI::App& parent, CommandRunner& run) {
   CLI::App* sub = parent.add_subcommand("info", "Describe an animation or an encoded .mocast file");
   sub->add_option("input", opts->input, "Input: OBJ folder/pattern, .md2, .md3, .gltf/.glb, .pc2, .mocast, or sample:")
       ->required();
-  sub->add_option("--fps", opts->read.gltf_frame_rate, "glTF bake rate (frames per second)");
-  sub->add_option("--md3-surface", opts->read.md3_surface, "MD3 surface to take (-1 merges all)");
-  sub->add_option("--connectivity", opts->read.connectivity_obj, "OBJ giving the faces of a .pc2");
+  add_read_options(sub, opts->read);
   sub->add_flag("--json", opts->json, "Machine-readable output");
   sub->callback([&run, opts] { run = [opts] { return run_info(*opts); }; });
 }

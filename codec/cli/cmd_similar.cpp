@@ -76,8 +76,7 @@ void add_similar_command(CLI::App& parent, CommandRunner& run) {
   sub->add_option("b", opts->b, "Second animation")->required();
   sub->add_option("--lambda", opts->lambda, "Curvature weight in motion strength, [0, 1]");
   sub->add_option("--threads", opts->threads, "Worker threads (0 = all cores)");
-  sub->add_option("--fps", opts->read.gltf_frame_rate, "glTF bake rate (frames per second)");
-  sub->add_option("--md3-surface", opts->read.md3_surface, "MD3 surface to take (-1 merges all)");
+  add_read_options(sub, opts->read);
   sub->add_flag("--json", opts->json, "Machine-readable output");
   sub->callback([&run, opts] { run = [opts] { return run_similar(*opts); }; });
 }

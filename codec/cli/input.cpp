@@ -12,6 +12,16 @@
 
 namespace mocast::cli {
 
+void add_read_options(CLI::App* command, ReadOptions& read) {
+  command
+      ->add_option_function<float>(
+          "--fps", [&read](float fps) { read.gltf_frame_rate = read.default_frame_rate = fps; },
+          "Frames per second: glTF bake rate, and the rate given to OBJ/PC2 input")
+      ->check(CLI::Range(0.001, 10000.0));
+  command->add_option("--md3-surface", read.md3_surface, "MD3 surface to take (-1 merges all)");
+  command->add_option("--connectivity", read.connectivity_obj, "OBJ giving the faces of a .pc2");
+}
+
 bool is_sample_path(const std::string& path) { return path.rfind("sample:", 0) == 0; }
 
 StatusOr<Animation> load_animation(const std::string& path, const ReadOptions& options) {

@@ -6,10 +6,16 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "common/animation.h"
 #include "common/io.h"
 
 namespace mocast::cli {
+
+// The input options every reading subcommand takes: --fps (glTF bake rate, and the rate given
+// to OBJ and PC2 input, which carry none), --md3-surface, --connectivity (faces of a .pc2).
+void add_read_options(CLI::App* command, ReadOptions& read);
 
 // True for the built-in sample's pseudo path "sample:" (optionally "sample:detail=N").
 bool is_sample_path(const std::string& path);
