@@ -202,15 +202,18 @@ Status ProgressiveDecoder::add_chunk(const uint8_t* payload, size_t size) {
   State& s = *state_;
   if (s.ended) return make_error(ErrorCode::kInvalid, "the stream has ended; no more chunks");
   const SectionEntry& entry = s.index.sections[s.index.chunk_sections[s.chunks_received]];
-  const bool truncated = size < entry.length;
+  // A filtered chunk (server-side frame skipping) is shorter than its index entry by design:
+  // it is not a truncated transfer, and it cannot be checked against the file's CRC.
+  StatusOr<ChunkHeader> peek = read_chunk_header(payload, size, s.units.size());
+  const bool filtered = peek.ok() && (peek->flags & kChunkFiltered);
+  const bool truncated = !filtered && size < entry.length;
   if (size > entry.length) {
     // A filtered chunk is never longer than the original one.
     return make_error(ErrorCode::kCorrupt, "chunk " + std::to_string(s.chunks_received) + " has " +
                                                std::to_string(size) + " bytes, the index says " +
                                                std::to_string(entry.length));
   }
-  if (!truncated && size > 0 && crc32(payload, size) != entry.crc) {
-    // A full-length payload is the file's own bytes unless filtered; filtered ones are shorter.
+  if (!filtered && !truncated && size > 0 && crc32(payload, size) != entry.crc) {
     return make_error(ErrorCode::kCorrupt, "chunk " + std::to_string(s.chunks_received) + " CRC mismatch");
   }
   MOCAST_RETURN_IF_ERROR(s.decode_chunk_payload(payload, size, truncated));

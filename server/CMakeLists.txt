@@ -1,1 +1,16 @@
-# (filled by the streaming work)
+# mocast_input: codec/cli/input.cpp (load_animation: files, folders, sample:, .mocast) for the
+# server and mocast-fetch, compiled here once so both follow the `mocast` program's rules.
+add_library(mocast_input STATIC ${PROJECT_SOURCE_DIR}/codec/cli/input.cpp)
+target_link_libraries(mocast_input PUBLIC mocast_codec mocast_common)
+
+# mocast_server_lib: catalog, sessions, throttling (linked by mocast-server and the tests).
+add_library(mocast_server_lib STATIC catalog.cpp session.cpp server.cpp)
+target_link_libraries(mocast_server_lib PUBLIC mocast_proto mocast_input mocast_codec mocast_common Boost::headers
+  Threads::Threads)
+
+add_executable(mocast-server main.cpp)
+target_link_libraries(mocast-server PRIVATE mocast_server_lib CLI11::CLI11)
+
+# The load benchmark (a program that prints figures; scripts/load_bench.py drives it).
+add_executable(mocast-load-bench load_bench.cpp)
+target_link_libraries(mocast-load-bench PRIVATE mocast_proto CLI11::CLI11 Boost::headers Threads::Threads)

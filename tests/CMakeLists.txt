@@ -25,3 +25,9 @@ foreach(source ${MOCAST_TEST_SOURCES})
   catch_discover_tests(${test_name}
     PROPERTIES FIXTURES_REQUIRED shared_data TIMEOUT 300)
 endforeach()
+
+# The loopback streaming tests also need the server and client libraries (test_streaming.cpp
+# compiles to an empty test when proto/ is not built).
+if(TARGET test_streaming AND TARGET mocast_server_lib AND TARGET mocast_client_lib)
+  target_link_libraries(test_streaming PRIVATE mocast_server_lib mocast_client_lib)
+endif()

@@ -1,0 +1,190 @@
+#include "server/catalog.h"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "codec/cli/input.h"
+#include "codec/encoder.h"
+
+namespace mocast::server {
+
+StatusOr<std::unique_ptr<CatalogItem>> CatalogItem::make(std::string name, std::vector<uint8_t> file, int threads) {
+  auto item = std::unique_ptr<CatalogItem>(new CatalogItem());
+  item->name_ = std::move(name);
+  item->file_ = std::move(file);
+  const std::vector<uint8_t>& f = item->file_;
+  MOCAST_ASSIGN_OR_RETURN(item->index_, read_container_index(f.data(), f.size()));
+  if (item->index_.file_bytes > f.size()) {
+    return make_error(ErrorCode::kTruncated, "file has " + std::to_string(f.size()) + " bytes, its index says " +
+                                                 std::to_string(item->index_.file_bytes));
+  }
+  const SectionEntry* meta = item->index_.find(kSectionMeta);
+  const SectionEntry* rd = item->index_.find(kSectionRdTable);
+  if (!meta || !rd) return make_error(ErrorCode::kCorrupt, "no META or RDTB section");
+  MOCAST_ASSIGN_OR_RETURN(item->header_, read_meta(f.data() + meta->offset, size_t(meta->length)));
+  MOCAST_ASSIGN_OR_RETURN(item->rd_table_,
+                          read_rd_table(f.data() + rd->offset, size_t(rd->length), item->header_.chunk_count));
+  if (item->rd_table_.size() != item->index_.chunk_sections.size()) {
+    return make_error(ErrorCode::kCorrupt, "RD table rows do not match the chunk count");
+  }
+  // The filter decodes every chunk, which also proves the file decodes before anyone is served.
+  MOCAST_ASSIGN_OR_RETURN(item->filter_, ChunkFilter::build(f, threads));
+  return item;
+}
+
+std::shared_ptr<const std::vector<uint8_t>> CatalogItem::chunk_payload(uint32_t chunk, const FrameSkip& skip) const {
+  const std::pair<uint32_t, uint32_t> key{std::max(1u, skip.k1), std::max(1u, skip.k2)};
+  {
+    std::lock_guard lock(cache_mutex_);
+    auto& slots = cache_[key];
+    if (slots.empty()) slots.resize(chunk_count());
+    if (slots[chunk]) return slots[chunk];
+  }
+  // Built outside the lock: two sessions may build the same payload once, which is harmless.
+  auto payload = std::make_shared<const std::vector<uint8_t>>(filter_.payload(file_, chunk, skip));
+  std::lock_guard lock(cache_mutex_);
+  auto& slot = cache_[key][chunk];
+  if (!slot) slot = payload;
+  return slot;
+}
+
+uint64_t CatalogItem::chunk_payload_size(uint32_t chunk, const FrameSkip& skip) const {
+  return filter_.payload_size(chunk, skip);
+}
+
+wire::CatalogEntry CatalogItem::entry() const {
+  wire::CatalogEntry e;
+  e.set_name(name_);
+  e.set_num_vertices(header_.num_vertices);
+  e.set_num_frames(header_.num_frames);
+  e.set_num_triangles(header_.num_triangles);
+  e.set_frame_rate(header_.frame_rate);
+  e.set_bytes(file_.size());
+  e.set_chunk_count(chunk_count());
+  e.set_base_bytes(base_bytes());
+  for (const RdEntry& r : rd_table_) {
+    wire::RdPoint* p = e.add_rd_table();
+    p->set_end_byte(r.end_byte);
+    p->set_significant_fraction(r.significant_fraction);
+    p->set_kg_error(r.kg_error);
+  }
+  return e;
+}
+
+std::string Catalog::add(std::unique_ptr<CatalogItem> item) {
+  std::string base = item->name();
+  std::string name = base;
+  for (int n = 2; find(name); ++n) name = base + "-" + std::to_string(n);
+  item->name_ = name;
+  items_.push_back(std::move(item));
+  return name;
+}
+
+const CatalogItem* Catalog::find(const std::string& name) const {
+  for (const auto& item : items_) {
+    if (item->name() == name) return item.get();
+  }
+  return nullptr;
+}
+
+std::string Catalog::names() const {
+  std::string out;
+  for (const auto& item : items_) out += (out.empty() ? "" : ", ") + item->name();
+  return out;
+}
+
+std::string catalog_name(const std::string& path) {
+  if (cli::is_sample_path(path)) return "sample";
+  std::filesystem::path p = std::filesystem::path(path).lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();  // "pcow/" -> "pcow"
+  return p.stem().string();
+}
+
+namespace {
+
+Status add_encoded(Catalog& catalog, const std::string& path, const LoadOptions& options) {
+  MOCAST_ASSIGN_OR_RETURN(std::vector<uint8_t> bytes, cli::read_file_bytes(path));
+  StatusOr<std::unique_ptr<CatalogItem>> item = CatalogItem::make(catalog_name(path), std::move(bytes), options.threads);
+  if (!item.ok()) return item.status().with_context(path);
+  const std::string name = catalog.add(std::move(item).value());
+  if (options.progress) options.progress("loaded " + path + " as '" + name + "'");
+  return {};
+}
+
+Status add_input(Catalog& catalog, const std::string& path, const LoadOptions& options) {
+  const std::string name = catalog_name(path);
+  if (options.progress) options.progress("reading " + path);
+  StatusOr<Animation> anim = cli::load_animation(path);
+  if (!anim.ok()) return anim.status().with_context(path);
+  EncodeOptions encode;
+  encode.threads = options.threads;
+  int last_percent = -1;
+  std::string last_stage;
+  encode.progress = [&](const std::string& stage, double fraction) {
+    // Throttled to whole tens of percent per stage so a long encode prints a few lines only.
+    const int percent = int(std::floor(fraction * 10)) * 10;
+    if (stage == last_stage && percent == last_percent) return;
+    last_stage = stage;
+    last_percent = percent;
+    if (options.progress) options.progress("encoding " + name + ": " + stage + " " + std::to_string(percent) + "%");
+  };
+  const auto start = std::chrono::steady_clock::now();
+  EncodeReport report;
+  StatusOr<std::vector<uint8_t>> bytes = encode_animation(*anim, encode, &report);
+  if (!bytes.ok()) return bytes.status().with_context(path);
+  if (!options.save_dir.empty()) {
+    const std::string out = (std::filesystem::path(options.save_dir) / (name + ".mocast")).string();
+    std::ofstream file(out, std::ios::binary);
+    file.write(reinterpret_cast<const char*>(bytes->data()), std::streamsize(bytes->size()));
+    if (!file) return make_error(ErrorCode::kIo, "cannot write " + out);
+    if (options.progress) options.progress("saved " + out);
+  }
+  StatusOr<std::unique_ptr<CatalogItem>> item = CatalogItem::make(name, std::move(bytes).value(), options.threads);
+  if (!item.ok()) return item.status().with_context(path);
+  const std::string added = catalog.add(std::move(item).value());
+  if (options.progress) {
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    options.progress("encoded " + path + " as '" + added + "': " + std::to_string(report.bytes) + " bytes, " +
+                     std::to_string(report.chunks) + " chunks, KG " + std::to_string(report.kg_error) + "%, " +
+                     std::to_string(s) + " s");
+  }
+  return {};
+}
+
+}  // namespace
+
+StatusOr<Catalog> load_catalog(const std::vector<std::string>& inputs, const LoadOptions& options) {
+  namespace fs = std::filesystem;
+  Catalog catalog;
+  std::vector<std::string> paths = inputs;
+  if (paths.empty()) paths.push_back("sample:");
+  for (const std::string& path : paths) {
+    std::error_code ec;
+    if (cli::is_sample_path(path)) {
+      MOCAST_RETURN_IF_ERROR(add_input(catalog, path, options));
+    } else if (fs::is_directory(path, ec)) {
+      // A folder of encoded files is a catalog folder; any other folder is an OBJ sequence.
+      std::set<std::string> encoded;
+      for (const auto& e : fs::directory_iterator(path, ec)) {
+        if (e.is_regular_file(ec) && e.path().extension() == ".mocast") encoded.insert(e.path().string());
+      }
+      if (encoded.empty()) {
+        MOCAST_RETURN_IF_ERROR(add_input(catalog, path, options));
+      } else {
+        for (const std::string& file : encoded) MOCAST_RETURN_IF_ERROR(add_encoded(catalog, file, options));
+      }
+    } else if (!fs::exists(path, ec)) {
+      return make_error(ErrorCode::kIo, "no such file or folder: " + path);
+    } else if (cli::is_mocast_file(path)) {
+      MOCAST_RETURN_IF_ERROR(add_encoded(catalog, path, options));
+    } else {
+      MOCAST_RETURN_IF_ERROR(add_input(catalog, path, options));
+    }
+  }
+  return catalog;
+}
+
+}  // namespace mocast::server

@@ -1,0 +1,76 @@
+// mocast-server: serves encoded mesh animations over the mocast protocol (proto/mocast.proto).
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "proto/rate.h"
+#include "server/catalog.h"
+#include "server/server.h"
+
+int main(int argc, char** argv) {
+  using namespace mocast;
+  CLI::App app{"mocast-server: stream progressive mesh animations (.mocast) to many clients"};
+  server::ServerOptions options;
+  std::vector<std::string> inputs;
+  std::string server_bandwidth;
+  int threads = 0;
+  double write_timeout_s = 10, idle_timeout_s = 120;
+  bool quiet = false;
+  app.add_option("--listen", options.listen, "Address to listen on")->capture_default_str();
+  app.add_option("--port", options.port, "TCP port; 0 picks a free one (printed on the first line)")->capture_default_str();
+  app.add_option("--threads", options.threads, "io_context threads")->capture_default_str()->check(CLI::Range(1, 64));
+  app.add_option("--encode-threads", threads, "Threads for encoding inputs at start (0 = all cores)");
+  app.add_option("--server-bandwidth", server_bandwidth, "Cap on all sessions together, bits/s (k/M/G suffixes)");
+  app.add_option("--write-timeout", write_timeout_s, "Seconds a write may stall before the session is closed")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--idle-timeout", idle_timeout_s, "Seconds a session may sit idle")->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_flag("-q,--quiet", quiet, "No per-session log lines");
+  std::string save_dir;
+  app.add_option("--save", save_dir, "Folder where inputs encoded at start are also saved as <name>.mocast");
+  app.add_option("inputs", inputs,
+                 "Encoded .mocast files, folders of them, or input animations to encode at start "
+                 "(any format `mocast info` reads, or sample:). Nothing: the built-in sample.");
+  CLI11_PARSE(app, argc, argv);
+
+  if (!server_bandwidth.empty()) {
+    const auto rate = wire::parse_rate(server_bandwidth);
+    if (!rate) {
+      std::cerr << "mocast-server: bad --server-bandwidth '" << server_bandwidth << "' (e.g. 100M)\n";
+      return 1;
+    }
+    options.server_bandwidth_bps = *rate;
+  }
+  options.write_timeout = std::chrono::milliseconds(int64_t(write_timeout_s * 1000));
+  options.idle_timeout = std::chrono::milliseconds(int64_t(idle_timeout_s * 1000));
+  if (quiet) options.log = nullptr;
+
+  server::LoadOptions load;
+  load.threads = threads;
+  load.save_dir = save_dir;
+  load.progress = [](const std::string& line) { std::cerr << "mocast-server: " << line << std::endl; };
+  StatusOr<server::Catalog> catalog = server::load_catalog(inputs, load);
+  if (!catalog.ok()) {
+    std::cerr << "mocast-server: " << catalog.status().to_string() << "\n";
+    return catalog.status().code() == ErrorCode::kUsage ? 1 : 2;
+  }
+
+  server::Server srv(*catalog, options);
+  srv.handle_signals();
+  if (Status s = srv.start(); !s.ok()) {
+    std::cerr << "mocast-server: " << s.to_string() << "\n";
+    return 2;
+  }
+  // First line of stdout, flushed: scripts and tests read the port from it.
+  std::printf("listening on %s\n", srv.endpoint().c_str());
+  std::fflush(stdout);
+  std::cerr << "mocast-server: serving " << catalog->items().size() << " sequence(s): " << catalog->names() << std::endl;
+  srv.wait();
+  const server::ServerStats stats = srv.stats();
+  std::cerr << "mocast-server: stopped after " << stats.sessions_accepted << " session(s), " << stats.bytes_written
+            << " bytes written" << std::endl;
+  return 0;
+}

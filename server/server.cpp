@@ -1,0 +1,173 @@
+#include "server/server.h"
+
+#include <cstdio>
+#include <ctime>
+#include <iostream>
+
+#include "proto/framing.h"
+#include "server/session.h"
+
+namespace mocast::server {
+
+namespace asio = boost::asio;
+using boost::system::error_code;
+
+void ServerOptions::default_log(const std::string& line) {
+  // One write per line so lines of concurrent sessions never interleave.
+  static std::mutex mutex;
+  const std::time_t t = std::time(nullptr);
+  char stamp[32];
+  std::strftime(stamp, sizeof(stamp), "%Y-%m-%d %H:%M:%S", std::localtime(&t));
+  std::lock_guard lock(mutex);
+  std::fprintf(stderr, "%s mocast-server: %s\n", stamp, line.c_str());
+}
+
+void ServerShared::log(const std::string& line) const {
+  if (options.log) options.log(line);
+}
+
+void ServerShared::session_closed(uint64_t id, const std::string& reason, uint64_t) {
+  std::lock_guard lock(mutex);
+  sessions.erase(id);
+  // Kept for tests and stats only: bounded so a long-running server does not grow.
+  if (close_reasons.size() >= 1000) close_reasons.erase(close_reasons.begin(), close_reasons.begin() + 500);
+  close_reasons.push_back(reason);
+}
+
+Server::Server(const Catalog& catalog, ServerOptions options)
+    : acceptor_(io_), signals_(io_) {
+  shared_.catalog = &catalog;
+  shared_.options = std::move(options);
+  const double global = double(shared_.options.server_bandwidth_bps) / 8.0;
+  shared_.global_bucket.set_rate(global, std::clamp(global * 0.01, 1024.0, 65536.0));
+  wire::ServerMessage reply;
+  for (const auto& item : catalog.items()) *reply.mutable_catalog()->add_entries() = item->entry();
+  shared_.catalog_frame = wire::encode_frame(reply);
+}
+
+Server::~Server() {
+  if (started_) stop();
+}
+
+std::string Server::endpoint() const { return shared_.options.listen + ":" + std::to_string(port_); }
+
+Status Server::start() {
+  error_code ec;
+  const asio::ip::address address = asio::ip::make_address(shared_.options.listen, ec);
+  if (ec) return make_error(ErrorCode::kUsage, "bad listen address '" + shared_.options.listen + "'");
+  const asio::ip::tcp::endpoint endpoint(address, shared_.options.port);
+  acceptor_.open(endpoint.protocol(), ec);
+  if (!ec) acceptor_.set_option(asio::socket_base::reuse_address(true), ec);
+  if (!ec) acceptor_.bind(endpoint, ec);
+  if (!ec) acceptor_.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) {
+    return make_error(ErrorCode::kIo, "cannot listen on " + shared_.options.listen + ":" +
+                                          std::to_string(shared_.options.port) + ": " + ec.message());
+  }
+  port_ = acceptor_.local_endpoint().port();
+  accept_next();
+  started_ = true;
+  const int n = std::max(1, shared_.options.threads);
+  for (int i = 0; i < n; ++i) threads_.emplace_back([this] { io_.run(); });
+  return {};
+}
+
+void Server::handle_signals() {
+  signals_.add(SIGINT);
+  signals_.add(SIGTERM);
+  signals_.async_wait([this](error_code ec, int signal) {
+    if (ec) return;
+    shared_.log(std::string("signal ") + (signal == SIGINT ? "SIGINT" : "SIGTERM") + ": shutting down");
+    request_stop();
+  });
+}
+
+void Server::accept_next() {
+  // Each session gets its own strand: handlers of one session never run concurrently, those of
+  // different sessions do.
+  acceptor_.async_accept(asio::make_strand(io_), [this](error_code ec, asio::ip::tcp::socket socket) {
+    if (ec) {
+      if (ec == asio::error::operation_aborted || !acceptor_.is_open()) return;
+      shared_.log("accept error: " + ec.message());
+      // Out of descriptors and the like: keep accepting, the condition is usually transient.
+      accept_next();
+      return;
+    }
+    const uint64_t id = next_id_++;  // accept handlers are serialised: one accept at a time
+    auto session = std::make_shared<Session>(std::move(socket), shared_, id);
+    size_t active;
+    {
+      std::lock_guard lock(shared_.mutex);
+      active = shared_.sessions.size();
+      shared_.sessions[id] = session;
+    }
+    ++shared_.accepted;
+    if (active >= shared_.options.max_sessions) {
+      session->refuse("too many sessions (" + std::to_string(active) + ")");
+    } else {
+      session->start();
+    }
+    accept_next();
+  });
+}
+
+void Server::request_stop() {
+  {
+    std::lock_guard lock(stop_mutex_);
+    if (stop_requested_) return;
+    stop_requested_ = true;
+  }
+  asio::post(io_, [this] {
+    error_code ec;
+    acceptor_.close(ec);
+    signals_.cancel(ec);
+    std::vector<std::shared_ptr<Session>> sessions;
+    {
+      std::lock_guard lock(shared_.mutex);
+      for (auto& [id, weak] : shared_.sessions) {
+        if (auto s = weak.lock()) sessions.push_back(s);
+      }
+    }
+    for (auto& s : sessions) s->shutdown();
+  });
+  stop_cv_.notify_all();
+}
+
+void Server::wait() {
+  {
+    std::unique_lock lock(stop_mutex_);
+    stop_cv_.wait(lock, [this] { return stop_requested_; });
+    if (joined_) return;
+    joined_ = true;
+  }
+  // Sessions flush their SHUTTING_DOWN error and close; the io_context then runs out of work.
+  // A session stuck on a client that does not read is cut off after the grace period.
+  const auto deadline = std::chrono::steady_clock::now() + 2s;
+  while (std::chrono::steady_clock::now() < deadline) {
+    {
+      std::lock_guard lock(shared_.mutex);
+      if (shared_.sessions.empty()) break;
+    }
+    std::this_thread::sleep_for(10ms);
+  }
+  io_.stop();
+  for (auto& t : threads_) t.join();
+  threads_.clear();
+}
+
+void Server::stop() {
+  request_stop();
+  wait();
+}
+
+ServerStats Server::stats() const {
+  ServerStats s;
+  s.sessions_accepted = shared_.accepted;
+  s.bytes_written = shared_.bytes_written;
+  std::lock_guard lock(shared_.mutex);
+  s.sessions_active = shared_.sessions.size();
+  s.close_reasons = shared_.close_reasons;
+  return s;
+}
+
+}  // namespace mocast::server

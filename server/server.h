@@ -1,0 +1,128 @@
+// The mocast streaming server (proto/mocast.proto): one Boost.Asio io_context on a small
+// thread pool, one Session per connection (server/session.h).
+//
+// Usage: make a Catalog (server/catalog.h), construct a Server, start() it, then wait() (which
+// returns after request_stop(), or SIGINT/SIGTERM when handle_signals() was called) or stop().
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange without it under C++20
+#include <boost/asio.hpp>
+
+#include "common/status.h"
+#include "server/catalog.h"
+#include "server/token_bucket.h"
+
+namespace mocast::server {
+
+using namespace std::chrono_literals;
+
+struct ServerOptions {
+  std::string listen = "127.0.0.1";
+  uint16_t port = 0;            // 0: a free port (see Server::port())
+  int threads = 2;              // io_context threads
+  uint64_t server_bandwidth_bps = 0;  // cap on all sessions together; 0 = none
+  // Deadlines. A client must send Hello within handshake_timeout; once a frame's length has
+  // arrived its body must follow within frame_timeout; a write that does not complete within
+  // write_timeout (a client that stopped reading) closes the session; a session with no stream
+  // running and no message for idle_timeout is closed.
+  std::chrono::milliseconds handshake_timeout = 5s;
+  std::chrono::milliseconds frame_timeout = 10s;
+  std::chrono::milliseconds write_timeout = 10s;
+  std::chrono::milliseconds idle_timeout = 120s;
+  // The stream is produced only while less than stream_queue_bytes wait to be written;
+  // control replies are always queued, but a session whose queue passes max_queue_bytes (a
+  // client sending requests without reading the answers) is closed.
+  size_t stream_queue_bytes = 64 * 1024;  // small, so Stop and new settings act within ~one part
+  size_t max_queue_bytes = 4 * 1024 * 1024;
+  size_t max_sessions = 4096;   // beyond: Error{OVERLOADED} and close
+  int socket_send_buffer = 0;   // SO_SNDBUF of session sockets; 0 = the OS default (tests shrink it)
+  // Where log lines go (one per session event); default: stderr. Empty function = silent.
+  std::function<void(const std::string&)> log = default_log;
+  static void default_log(const std::string& line);
+};
+
+// Counters for tests and the operator.
+struct ServerStats {
+  uint64_t sessions_accepted = 0;
+  uint64_t sessions_active = 0;
+  uint64_t bytes_written = 0;
+  std::vector<std::string> close_reasons;  // of the last (up to 1000) closed sessions, in order
+};
+
+class Session;
+
+// What sessions share: read-only catalog and options, the server-wide bucket, logging, stats.
+struct ServerShared {
+  const Catalog* catalog = nullptr;
+  ServerOptions options;
+  SharedTokenBucket global_bucket;
+  std::string catalog_frame;  // the Catalog reply, framed once
+  std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
+
+  void log(const std::string& line) const;
+  void session_closed(uint64_t id, const std::string& reason, uint64_t bytes);
+  void add_bytes(uint64_t n) { bytes_written += n; }
+
+  mutable std::mutex mutex;
+  std::map<uint64_t, std::weak_ptr<Session>> sessions;
+  std::vector<std::string> close_reasons;
+  std::atomic<uint64_t> accepted{0};
+  std::atomic<uint64_t> bytes_written{0};
+};
+
+class Server {
+ public:
+  // `catalog` must outlive the server.
+  Server(const Catalog& catalog, ServerOptions options);
+  ~Server();  // stop()
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  // Binds and listens, then runs the io_context threads. kIo when the address cannot be bound.
+  Status start();
+  uint16_t port() const { return port_; }
+  std::string endpoint() const;  // "127.0.0.1:PORT"
+
+  // SIGINT and SIGTERM request a stop (call before start()).
+  void handle_signals();
+  // Thread-safe, idempotent, returns at once: closes the acceptor and tells every session to
+  // end (Error{SHUTTING_DOWN}).
+  void request_stop();
+  // Blocks until a stop was requested, then until the threads finish (sessions get a short
+  // grace period to flush, then the io_context is stopped). Not from an io thread.
+  void wait();
+  // request_stop() + wait().
+  void stop();
+
+  ServerStats stats() const;
+
+ private:
+  void accept_next();
+
+  ServerShared shared_;
+  boost::asio::io_context io_;
+  boost::asio::ip::tcp::acceptor acceptor_;
+  boost::asio::signal_set signals_;
+  std::vector<std::thread> threads_;
+  uint16_t port_ = 0;
+  uint64_t next_id_ = 1;
+  std::mutex stop_mutex_;
+  std::condition_variable stop_cv_;
+  bool stop_requested_ = false;
+  bool joined_ = false;
+  bool started_ = false;
+};
+
+}  // namespace mocast::server

@@ -1,0 +1,124 @@
+// One client connection of the server: the protocol state machine, the stream of one
+// subscription, the write queue and the deadlines.
+//
+// Every handler runs on the session's strand, so the state needs no lock. Invariants: at most
+// one async_write in flight; stream parts are produced only while the queue is below
+// ServerOptions::stream_queue_bytes; any error closes this session only.
+#pragma once
+
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange without it under C++20
+#include <boost/asio.hpp>
+
+#include "proto/mocast.pb.h"
+#include "server/server.h"
+#include "server/token_bucket.h"
+
+namespace mocast::server {
+
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  Session(boost::asio::ip::tcp::socket socket, ServerShared& shared, uint64_t id);
+  // Starts reading and the watchdog (posted to the session strand).
+  void start();
+  // Thread-safe: ends the session with Error{SHUTTING_DOWN}.
+  void shutdown();
+  // Thread-safe: refuses the session (too many) with Error{OVERLOADED}.
+  void refuse(const std::string& message);
+
+ private:
+  // Reading.
+  void read_header();
+  void read_body(uint32_t length);
+  void on_message(const wire::ClientMessage& message);
+  void on_hello(const wire::Hello& hello);
+  void on_subscribe(const wire::Subscribe& subscribe);
+  void on_stop();
+  void on_continue();
+  void on_update(const wire::UpdateSettings& update);
+
+  // Writing.
+  void enqueue(const wire::ServerMessage& message);
+  void enqueue_frame(std::string frame);
+  void write_next();
+  void set_bandwidth(uint64_t bps);
+
+  // Streaming.
+  void pump();
+  bool start_next_payload();  // false when the run ended instead
+  void end_run(wire::EndOfStream::Reason reason);
+
+  // Ending.
+  void send_error(wire::Error::Code code, const std::string& message);  // not fatal
+  void fail(wire::Error::Code code, const std::string& message);        // Error, flush, close
+  void close(const std::string& reason);
+  void arm_watchdog();
+  void on_watchdog();
+
+  void log(const std::string& event) const;
+
+  boost::asio::ip::tcp::socket socket_;
+  boost::asio::steady_timer watchdog_;
+  boost::asio::steady_timer pace_timer_;
+  ServerShared& shared_;
+  const uint64_t id_;
+  std::string peer_;
+  Clock::time_point connected_at_;
+  Clock::time_point last_activity_;
+
+  // Reading state.
+  std::array<uint8_t, 4> header_{};
+  std::vector<uint8_t> body_;
+  bool reading_body_ = false;
+  Clock::time_point body_started_;
+  bool hello_done_ = false;
+
+  // Write queue.
+  std::deque<std::string> queue_;
+  size_t front_offset_ = 0;
+  size_t queued_bytes_ = 0;
+  bool writing_ = false;
+  size_t writing_bytes_ = 0;
+  bool pacing_ = false;
+  Clock::time_point write_started_;
+  TokenBucket bucket_;
+  size_t slice_bytes_ = 0;  // 0: whole frames (no cap)
+  uint64_t bytes_written_ = 0;
+
+  // Ending state.
+  bool closing_ = false;  // a fatal error is being flushed: no more reads or stream
+  Clock::time_point closing_since_;
+  std::string closing_reason_;  // for the close log line
+  bool closed_ = false;
+
+  // Subscription and current run.
+  const CatalogItem* item_ = nullptr;
+  FrameSkip skip_;
+  double target_kg_ = 0;
+  uint64_t byte_budget_ = 0;
+  uint64_t bandwidth_bps_ = 0;
+  bool run_active_ = false;
+  bool stop_requested_ = false;
+  bool quality_armed_ = false;  // may the chunk the client holds end the run for quality?
+  uint32_t next_chunk_ = 0;     // 0 = the base packet
+  uint64_t bytes_sent_ = 0;     // payload bytes of this subscription
+  uint32_t chunks_sent_ = 0;
+  Clock::time_point run_started_;
+  // The payload being sent: parts [0, part_count_), next part_.
+  const uint8_t* payload_data_ = nullptr;
+  size_t payload_size_ = 0;
+  std::shared_ptr<const std::vector<uint8_t>> payload_hold_;
+  uint32_t part_ = 0, part_count_ = 0;
+  bool payload_active_ = false;
+};
+
+}  // namespace mocast::server

@@ -1,0 +1,650 @@
+// The streaming server and client on loopback: exact decodes, the stop rules, frame skipping,
+// throttling, hostile and broken clients, and resuming after a dropped connection. Every test
+// uses an ephemeral port and bounded waits; the sample is short so the whole file runs in
+// seconds.
+#if __has_include("proto/mocast.pb.h")  // built only with the server or the viewer (proto/)
+
+#include <catch2/catch.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <cstring>
+#include <future>
+#include <thread>
+
+#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange without it under C++20
+#include <boost/asio.hpp>
+
+#include "client/fetch.h"
+#include "client/stream_client.h"
+#include "codec/chunk_filter.h"
+#include "codec/decoder.h"
+#include "codec/encoder.h"
+#include "common/metrics.h"
+#include "common/sample.h"
+#include "proto/framing.h"
+#include "server/catalog.h"
+#include "server/server.h"
+
+using namespace mocast;
+using namespace std::chrono_literals;
+namespace asio = boost::asio;
+using asio::ip::tcp;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+const Animation& sample() {
+  static const Animation anim = [] {
+    SampleOptions o;
+    o.walk_frames = 48;
+    o.idle_frames = 24;
+    o.walk_again_frames = 24;
+    o.gait_period = 12;
+    return make_sample_animation(o);
+  }();
+  return anim;
+}
+
+// Ten refinement chunks so the stop rules have boundaries to choose from.
+const std::vector<uint8_t>& sample_file() {
+  static const std::vector<uint8_t> file = [] {
+    EncodeOptions o;
+    o.chunk_fraction = 0.1;
+    o.threads = 2;
+    auto encoded = encode_animation(sample(), o);
+    REQUIRE(encoded.ok());
+    return *encoded;
+  }();
+  return file;
+}
+
+const server::Catalog& catalog() {
+  static const server::Catalog c = [] {
+    server::Catalog cat;
+    auto item = server::CatalogItem::make("sample", sample_file(), 2);
+    REQUIRE(item.ok());
+    cat.add(std::move(item).value());
+    return cat;
+  }();
+  return c;
+}
+
+const server::CatalogItem& item() { return *catalog().find("sample"); }
+
+Animation local_decode(const FrameSkip& skip = {}) {
+  DecodeLimits limits;
+  limits.options.skip = skip;
+  auto decoded = decode_file(sample_file(), limits);
+  REQUIRE(decoded.ok());
+  return std::move(decoded).value();
+}
+
+server::ServerOptions quiet_options() {
+  server::ServerOptions o;
+  o.log = nullptr;
+  return o;
+}
+
+client::FetchOptions fetch_options(uint16_t port) {
+  client::FetchOptions o;
+  o.port = port;
+  o.name = "sample";
+  o.max_reconnects = 3;
+  o.stall_timeout = 5s;
+  o.decoder_threads = 2;
+  return o;
+}
+
+Animation reconstruct(client::FetchResult& r) {
+  Animation out;
+  r.decoder.reconstruct(out);
+  return out;
+}
+
+bool same_positions(const Animation& a, const Animation& b) {
+  return a.num_vertices == b.num_vertices && a.num_frames == b.num_frames && a.positions.size() == b.positions.size() &&
+         std::memcmp(a.positions.data(), b.positions.data(), a.positions.size() * sizeof(float)) == 0;
+}
+
+// Polls `pred` until it holds or the time is up.
+template <class Pred>
+bool eventually(Pred pred, std::chrono::milliseconds limit) {
+  const auto deadline = Clock::now() + limit;
+  while (Clock::now() < deadline) {
+    if (pred()) return true;
+    std::this_thread::sleep_for(20ms);
+  }
+  return pred();
+}
+
+bool any_reason_contains(const server::Server& s, const std::string& text) {
+  for (const std::string& r : s.stats().close_reasons) {
+    if (r.find(text) != std::string::npos) return true;
+  }
+  return false;
+}
+
+// A raw connection for speaking (or abusing) the protocol by hand, with receive timeouts.
+struct RawClient {
+  asio::io_context io;
+  tcp::socket socket{io};
+
+  explicit RawClient(uint16_t port, int receive_buffer = 0) {
+    socket.open(tcp::v4());
+    if (receive_buffer > 0) socket.set_option(asio::socket_base::receive_buffer_size(receive_buffer));
+    socket.connect({asio::ip::make_address("127.0.0.1"), port});
+    timeval tv{5, 0};  // no read in these tests may block for longer
+    setsockopt(socket.native_handle(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+  }
+  void send_bytes(const std::string& bytes) { asio::write(socket, asio::buffer(bytes)); }
+  void send(const wire::ClientMessage& m) { send_bytes(wire::encode_frame(m)); }
+  void hello(uint32_t version = wire::kProtocolVersion) {
+    wire::ClientMessage m;
+    m.mutable_hello()->set_protocol_version(version);
+    send(m);
+  }
+  // The next message, or nullopt on EOF / error / timeout.
+  std::optional<wire::ServerMessage> receive() {
+    uint8_t header[4];
+    boost::system::error_code ec;
+    asio::read(socket, asio::buffer(header), ec);
+    if (ec) return std::nullopt;
+    std::string body(wire::decode_frame_length(header), '\0');
+    asio::read(socket, asio::buffer(body), ec);
+    if (ec) return std::nullopt;
+    wire::ServerMessage m;
+    if (!m.ParseFromString(body)) return std::nullopt;
+    return m;
+  }
+  // True when the server closed the connection (EOF) within the receive timeout.
+  bool closed_by_peer() {
+    uint8_t byte;
+    boost::system::error_code ec;
+    while (true) {
+      socket.read_some(asio::buffer(&byte, 1), ec);
+      if (ec) return ec == asio::error::eof || ec == asio::error::connection_reset;
+    }
+  }
+};
+
+// A TCP proxy that cuts its first connection after `drop_after` bytes towards the client;
+// later connections pass through. Models a dropped link for the resume test.
+class DroppingProxy {
+ public:
+  DroppingProxy(uint16_t upstream, uint64_t drop_after)
+      : acceptor_(io_, tcp::endpoint(asio::ip::make_address("127.0.0.1"), 0)), upstream_(upstream), drop_after_(drop_after) {
+    accept();
+    thread_ = std::thread([this] { io_.run(); });
+  }
+  ~DroppingProxy() {
+    io_.stop();
+    thread_.join();
+  }
+  uint16_t port() const { return acceptor_.local_endpoint().port(); }
+  int connections() const { return connections_; }
+
+ private:
+  struct Pair : std::enable_shared_from_this<Pair> {
+    tcp::socket down, up;
+    std::array<uint8_t, 16384> to_client{}, to_server{};
+    uint64_t forwarded = 0, limit = UINT64_MAX;
+    Pair(tcp::socket d, asio::io_context& io) : down(std::move(d)), up(io) {}
+    void close() {
+      boost::system::error_code ec;
+      down.close(ec);
+      up.close(ec);
+    }
+    void pump_down() {
+      up.async_read_some(asio::buffer(to_client), [self = shared_from_this()](boost::system::error_code ec, size_t n) {
+        if (ec) return self->close();
+        const size_t pass = size_t(std::min<uint64_t>(n, self->limit - self->forwarded));
+        asio::async_write(self->down, asio::buffer(self->to_client.data(), pass),
+                          [self, pass](boost::system::error_code e, size_t) {
+                            self->forwarded += pass;
+                            if (e || self->forwarded >= self->limit) return self->close();
+                            self->pump_down();
+                          });
+      });
+    }
+    void pump_up() {
+      down.async_read_some(asio::buffer(to_server), [self = shared_from_this()](boost::system::error_code ec, size_t n) {
+        if (ec) return self->close();
+        asio::async_write(self->up, asio::buffer(self->to_server.data(), n), [self](boost::system::error_code e, size_t) {
+          if (e) return self->close();
+          self->pump_up();
+        });
+      });
+    }
+  };
+  void accept() {
+    acceptor_.async_accept([this](boost::system::error_code ec, tcp::socket s) {
+      if (ec) return;
+      auto pair = std::make_shared<Pair>(std::move(s), io_);
+      pair->up.connect({asio::ip::make_address("127.0.0.1"), upstream_}, ec);
+      if (!ec) {
+        if (connections_++ == 0) pair->limit = drop_after_;
+        pair->pump_down();
+        pair->pump_up();
+      }
+      accept();
+    });
+  }
+  asio::io_context io_;
+  tcp::acceptor acceptor_;
+  uint16_t upstream_;
+  uint64_t drop_after_;
+  std::atomic<int> connections_{0};
+  std::thread thread_;
+};
+
+}  // namespace
+
+// ------------------------------------------------------------------------- chunk filter
+
+TEST_CASE("chunk filter: filtered chunks decode like a local decode with the same skip", "[streaming][filter]") {
+  auto built = ChunkFilter::build(sample_file(), 2);
+  REQUIRE(built.ok());
+  const ChunkFilter& filter = *built;
+  const FrameSkip skip{2, 4};
+  auto base_size = ProgressiveDecoder::base_packet_size(sample_file().data(), sample_file().size());
+  REQUIRE(base_size.ok());
+
+  ProgressiveDecoder decoder;
+  DecoderOptions options;
+  options.skip = skip;
+  options.threads = 2;
+  REQUIRE(decoder.open(sample_file().data(), size_t(*base_size), options).ok());
+  uint64_t filtered = 0, original = 0;
+  for (uint32_t c = 1; c < filter.chunk_count(); ++c) {
+    const std::vector<uint8_t> payload = filter.payload(sample_file(), c, skip);
+    CHECK(payload.size() == filter.payload_size(c, skip));
+    filtered += payload.size();
+    original += filter.payload_size(c, {});
+    INFO("chunk " << c);
+    REQUIRE(decoder.add_chunk(payload.data(), payload.size()).ok());
+  }
+  CHECK(filtered < original);
+  Animation streamed;
+  decoder.reconstruct(streamed);
+  CHECK(same_positions(streamed, local_decode(skip)));
+}
+
+TEST_CASE("chunk filter: without skipping the payload is the file's own chunk", "[streaming][filter]") {
+  auto built = ChunkFilter::build(sample_file(), 2);
+  REQUIRE(built.ok());
+  auto index = read_container_index(sample_file().data(), sample_file().size());
+  REQUIRE(index.ok());
+  for (uint32_t c = 1; c < built->chunk_count(); ++c) {
+    const SectionEntry& e = index->sections[index->chunk_sections[c]];
+    const std::vector<uint8_t> payload = built->payload(sample_file(), c, {});
+    REQUIRE(payload.size() == e.length);
+    CHECK(std::memcmp(payload.data(), sample_file().data() + e.offset, payload.size()) == 0);
+  }
+}
+
+// ------------------------------------------------------------------------- streams
+
+TEST_CASE("a full stream decodes to exactly the local decode", "[streaming]") {
+  server::Server srv(catalog(), quiet_options());
+  REQUIRE(srv.start().ok());
+  auto r = client::fetch(fetch_options(srv.port()));
+  REQUIRE(r.ok());
+  CHECK(r->reason == wire::EndOfStream::COMPLETE);
+  CHECK(r->bytes == item().index().file_bytes);
+  CHECK(r->decoder.chunks_received() == item().chunk_count());
+  REQUIRE(r->arrivals.size() == item().chunk_count());
+  for (size_t i = 0; i < r->arrivals.size(); ++i) {
+    CHECK(r->arrivals[i].index == i);
+    CHECK(r->arrivals[i].kg_reported == item().rd_table()[i].kg_error);
+  }
+  CHECK(same_positions(reconstruct(*r), local_decode()));
+}
+
+TEST_CASE("the catalog lists the sequence with its rate-distortion table", "[streaming]") {
+  server::Server srv(catalog(), quiet_options());
+  REQUIRE(srv.start().ok());
+  client::StreamClient c;
+  REQUIRE(c.connect("127.0.0.1", srv.port()).ok());
+  auto entries = c.list_catalog();
+  REQUIRE(entries.ok());
+  REQUIRE(entries->size() == 1);
+  const wire::CatalogEntry& e = (*entries)[0];
+  CHECK(e.name() == "sample");
+  CHECK(e.num_vertices() == sample().num_vertices);
+  CHECK(e.num_frames() == sample().num_frames);
+  CHECK(e.bytes() == sample_file().size());
+  CHECK(e.chunk_count() == item().chunk_count());
+  CHECK(size_t(e.rd_table_size()) == item().rd_table().size());
+}
+
+TEST_CASE("stop-at-quality stops after the first chunk that meets the target", "[streaming]") {
+  server::Server srv(catalog(), quiet_options());
+  REQUIRE(srv.start().ok());
+  const auto& rd = item().rd_table();
+  REQUIRE(rd.size() >= 5);
+  for (uint32_t want : {0u, 1u, 3u}) {
+    // A target between chunk want-1 and chunk want: the stream must end right after `want`.
+    client::FetchOptions o = fetch_options(srv.port());
+    o.settings.target_kg = want == 0 ? rd[0].kg_error * 1.01 : (rd[want].kg_error + rd[want - 1].kg_error) / 2;
+    auto r = client::fetch(o);
+    REQUIRE(r.ok());
+    INFO("target " << o.settings.target_kg << " expected last chunk " << want);
+    CHECK(r->reason == wire::EndOfStream::QUALITY_REACHED);
+    CHECK(r->decoder.chunks_received() == want + 1);
+    CHECK(r->arrivals.back().kg_reported <= o.settings.target_kg);
+  }
+}
+
+TEST_CASE("a byte budget is never exceeded", "[streaming]") {
+  server::Server srv(catalog(), quiet_options());
+  REQUIRE(srv.start().ok());
+  const auto& rd = item().rd_table();
+  const uint64_t base = item().base_bytes();
+  for (uint64_t budget : {base - 1, base, base + 1, rd[2].end_byte - 1, rd[2].end_byte, rd[4].end_byte + 100}) {
+    client::FetchOptions o = fetch_options(srv.port());
+    o.settings.byte_budget = budget;
+    auto r = client::fetch(o);
+    REQUIRE(r.ok());
+    INFO("budget " << budget);
+    CHECK(r->bytes <= budget);
+    CHECK(r->reason == wire::EndOfStream::BUDGET_REACHED);
+    // As much as fits: the next chunk would have gone over.
+    const uint32_t got = r->decoder.is_open() ? r->decoder.chunks_received() : 0;
+    if (got < rd.size()) CHECK(rd[got].end_byte > budget);
+    if (budget < base) CHECK(!r->decoder.is_open());
+  }
+}
+
+TEST_CASE("k1/k2 send fewer bytes and the client fills the skipped frames", "[streaming]") {
+  server::Server srv(catalog(), quiet_options());
+  REQUIRE(srv.start().ok());
+  client::FetchOptions o = fetch_options(srv.port());
+  o.settings.k1 = 2;
+  o.settings.k2 = 4;
+  auto r = client::fetch(o);
+  INFO((r.ok() ? "ok" : r.status().to_string()));
+  REQUIRE(r.ok());
+  CHECK(r->reason == wire::EndOfStream::COMPLETE);
+  CHECK(r->bytes < item().index().file_bytes);
+  const Animation streamed = reconstruct(*r);
+  CHECK(same_positions(streamed, local_decode(FrameSkip{2, 4})));
+  // Every frame is filled: none is left at the origin, and the error stays moderate.
+  for (uint32_t f = 0; f < streamed.num_frames; ++f) {
+    double energy = 0;
+    for (uint32_t i = 0; i < streamed.num_vertices * 3; ++i) energy += std::abs(streamed.frame(f)[i]);
+    INFO("frame " << f);
+    CHECK(energy > 0);
+  }
+  CHECK(kg_error(sample(), streamed) < 10.0);
+}
+
+TEST_CASE("a bandwidth cap holds within 25 percent over about two seconds", "[streaming][slow]") {
+  server::Server srv(catalog(), quiet_options());
+  REQUIRE(srv.start().ok());
+  // The cap that spreads the whole file over two seconds.
+  const uint64_t cap = uint64_t(double(sample_file().size()) * 8 / 2.0);
+  client::StreamClient c;
+  REQUIRE(c.connect("127.0.0.1", srv.port()).ok());
+  client::StreamSettings settings;
+  settings.bandwidth_bps = cap;
+  const auto start = Clock::now();
+  REQUIRE(c.subscribe("sample", settings).ok());
+  uint64_t bytes = 0;
+  bool ended = false;
+  while (!ended && Clock::now() - start < 10s) {
+    auto e = c.next_event(500ms);
+    REQUIRE(e.ok());
+    if (e->kind == client::StreamEvent::Kind::kEnd) ended = true;
+    bytes += e->payload.size();
+  }
+  REQUIRE(ended);
+  const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  const double achieved = double(bytes) * 8 / seconds;
+  INFO("cap " << cap << " bit/s, achieved " << achieved << " bit/s over " << seconds << " s");
+  CHECK(achieved <= 1.25 * double(cap));
+  CHECK(achieved >= 0.75 * double(cap));
+}
+
+TEST_CASE("stop, continue and new settings mid-stream", "[streaming]") {
+  server::Server srv(catalog(), quiet_options());
+  REQUIRE(srv.start().ok());
+  client::StreamClient c;
+  REQUIRE(c.connect("127.0.0.1", srv.port()).ok());
+  client::StreamSettings settings;
+  settings.bandwidth_bps = 100'000;  // slow enough that Stop lands mid-stream
+  REQUIRE(c.subscribe("sample", settings).ok());
+  uint32_t chunks = 0;
+  std::optional<wire::EndOfStream> end;
+  const auto deadline = Clock::now() + 10s;
+  while (!end && Clock::now() < deadline) {
+    auto e = c.next_event(200ms);
+    REQUIRE(e.ok());
+    if (e->kind == client::StreamEvent::Kind::kBase || e->kind == client::StreamEvent::Kind::kChunk) {
+      CHECK(e->chunk_index == chunks);
+      if (chunks++ == 1) REQUIRE(c.stop().ok());
+    }
+    if (e->kind == client::StreamEvent::Kind::kEnd) end = e->end;
+  }
+  REQUIRE(end);
+  CHECK(end->reason() == wire::EndOfStream::STOPPED_BY_CLIENT);
+  CHECK(end->chunks_sent() == chunks);
+  CHECK(end->next_chunk() == chunks);
+  CHECK(chunks < item().chunk_count());
+
+  // Lift the cap and continue: the rest arrives, in order, then COMPLETE.
+  REQUIRE(c.update_settings(std::nullopt, std::nullopt, uint64_t(0)).ok());
+  REQUIRE(c.continue_stream().ok());
+  end.reset();
+  while (!end && Clock::now() < deadline) {
+    auto e = c.next_event(200ms);
+    REQUIRE(e.ok());
+    if (e->kind == client::StreamEvent::Kind::kChunk) CHECK(e->chunk_index == chunks++);
+    if (e->kind == client::StreamEvent::Kind::kEnd) end = e->end;
+  }
+  REQUIRE(end);
+  CHECK(end->reason() == wire::EndOfStream::COMPLETE);
+  CHECK(chunks == item().chunk_count());
+  CHECK(end->bytes_sent() == item().index().file_bytes);
+}
+
+TEST_CASE("unknown names and bad settings get an error, not a closed session", "[streaming]") {
+  server::Server srv(catalog(), quiet_options());
+  REQUIRE(srv.start().ok());
+  client::StreamClient c;
+  REQUIRE(c.connect("127.0.0.1", srv.port()).ok());
+  REQUIRE(c.subscribe("no-such-thing", {}).ok());
+  auto e = c.next_event(5s);
+  REQUIRE(e.ok());
+  REQUIRE(e->kind == client::StreamEvent::Kind::kError);
+  CHECK(e->error.code() == wire::Error::UNKNOWN_SEQUENCE);
+  CHECK(e->error.message().find("sample") != std::string::npos);  // names what there is
+  REQUIRE(c.subscribe("sample", {}, 999).ok());
+  e = c.next_event(5s);
+  REQUIRE(e.ok());
+  CHECK(e->error.code() == wire::Error::INVALID_ARGUMENT);
+  // The same connection still streams.
+  REQUIRE(c.subscribe("sample", {}).ok());
+  auto first = c.next_event(5s);
+  REQUIRE(first.ok());
+  CHECK(first->kind == client::StreamEvent::Kind::kBase);
+
+  auto r = [&] {
+    client::FetchOptions o = fetch_options(srv.port());
+    o.name = "no-such-thing";
+    return client::fetch(o);
+  }();
+  REQUIRE(!r.ok());
+  CHECK(r.status().code() == ErrorCode::kInvalid);
+}
+
+// ------------------------------------------------------------------------- hostile clients
+
+TEST_CASE("bad clients are refused one by one while another client is served", "[streaming][robustness]") {
+  server::ServerOptions options = quiet_options();
+  options.write_timeout = 1s;
+  options.socket_send_buffer = 4096;
+  server::Server srv(catalog(), options);
+  REQUIRE(srv.start().ok());
+
+  // The well-behaved client, throttled so it spans the whole abuse below.
+  auto good = std::async(std::launch::async, [&] {
+    client::FetchOptions o = fetch_options(srv.port());
+    o.settings.bandwidth_bps = uint64_t(double(sample_file().size()) * 8 / 2.0);
+    return client::fetch(o);
+  });
+
+  {
+    // Garbage: a small length with bytes that are no protobuf message.
+    RawClient raw(srv.port());
+    raw.send_bytes(std::string("\x00\x00\x00\x08", 4) + std::string(8, '\xFF'));
+    auto m = raw.receive();
+    REQUIRE(m);
+    REQUIRE(m->has_error());
+    CHECK(m->error().code() == wire::Error::MALFORMED);
+    CHECK(m->error().fatal());
+    CHECK(raw.closed_by_peer());
+  }
+  {
+    // An oversized length prefix: refused before any body is read.
+    RawClient raw(srv.port());
+    raw.send_bytes("\x7F\xFF\xFF\xFF");
+    auto m = raw.receive();
+    REQUIRE(m);
+    REQUIRE(m->has_error());
+    CHECK(m->error().code() == wire::Error::FRAME_TOO_LARGE);
+    CHECK(raw.closed_by_peer());
+  }
+  {
+    // A wrong protocol version: a clear refusal.
+    RawClient raw(srv.port());
+    raw.hello(wire::kProtocolVersion + 41);
+    auto m = raw.receive();
+    REQUIRE(m);
+    REQUIRE(m->has_error());
+    CHECK(m->error().code() == wire::Error::VERSION_MISMATCH);
+    CHECK(m->error().message().find("version") != std::string::npos);
+    CHECK(raw.closed_by_peer());
+  }
+  {
+    // A message before Hello.
+    RawClient raw(srv.port());
+    wire::ClientMessage m;
+    m.mutable_list_catalog();
+    raw.send(m);
+    auto reply = raw.receive();
+    REQUIRE(reply);
+    CHECK(reply->error().code() == wire::Error::BAD_STATE);
+    CHECK(raw.closed_by_peer());
+  }
+  {
+    // A client that subscribes and never reads: its writes stall and the deadline closes it.
+    RawClient raw(srv.port(), 4096);
+    raw.hello();
+    wire::ClientMessage m;
+    m.mutable_subscribe()->set_name("sample");
+    raw.send(m);
+    CHECK(eventually([&] { return any_reason_contains(srv, "write timeout"); }, 6s));
+  }
+  {
+    // A client that disconnects mid-stream.
+    RawClient raw(srv.port());
+    raw.hello();
+    wire::ClientMessage m;
+    m.mutable_subscribe()->set_name("sample");
+    m.mutable_subscribe()->set_bandwidth_bps(50'000);
+    raw.send(m);
+    REQUIRE(raw.receive());  // Welcome
+    REQUIRE(raw.receive());  // the first base part
+    raw.socket.close();
+    CHECK(eventually([&] { return any_reason_contains(srv, "disconnected mid-stream"); }, 5s));
+  }
+
+  REQUIRE(good.wait_for(20s) == std::future_status::ready);
+  auto r = good.get();
+  REQUIRE(r.ok());
+  CHECK(r->reason == wire::EndOfStream::COMPLETE);
+  CHECK(r->reconnects == 0);
+  CHECK(same_positions(reconstruct(*r), local_decode()));
+}
+
+TEST_CASE("a silent client is closed by the handshake deadline", "[streaming][robustness]") {
+  server::ServerOptions options = quiet_options();
+  options.handshake_timeout = 300ms;
+  server::Server srv(catalog(), options);
+  REQUIRE(srv.start().ok());
+  RawClient raw(srv.port());
+  auto m = raw.receive();
+  REQUIRE(m);
+  CHECK(m->error().code() == wire::Error::TIMEOUT);
+  CHECK(raw.closed_by_peer());
+}
+
+TEST_CASE("a stopped server ends its sessions and refuses new ones", "[streaming][robustness]") {
+  auto srv = std::make_unique<server::Server>(catalog(), quiet_options());
+  REQUIRE(srv->start().ok());
+  const uint16_t port = srv->port();
+  client::StreamClient c;
+  REQUIRE(c.connect("127.0.0.1", port).ok());
+  client::StreamSettings settings;
+  settings.bandwidth_bps = 50'000;
+  REQUIRE(c.subscribe("sample", settings).ok());
+  const auto start = Clock::now();
+  srv->stop();
+  CHECK(Clock::now() - start < 3s);
+  // The client sees the end of the session: the server's error or the closed connection.
+  Status seen;
+  for (int i = 0; i < 50 && seen.ok(); ++i) {
+    auto e = c.next_event(100ms);
+    if (!e.ok()) seen = e.status();
+  }
+  CHECK(seen.code() == ErrorCode::kIo);
+  srv.reset();
+  client::StreamClient late;
+  CHECK(!late.connect("127.0.0.1", port, 1s).ok());
+}
+
+// ------------------------------------------------------------------------- resume
+
+TEST_CASE("resume after a dropped connection gives the uninterrupted result", "[streaming]") {
+  server::Server srv(catalog(), quiet_options());
+  REQUIRE(srv.start().ok());
+  for (const FrameSkip skip : {FrameSkip{}, FrameSkip{2, 4}}) {
+    // Cut inside the third chunk: the client holds the base and chunks 1..2 when it drops.
+    const uint64_t cut = item().rd_table()[2].end_byte + 200;
+    DroppingProxy proxy(srv.port(), cut);
+    client::FetchOptions o = fetch_options(proxy.port());
+    o.settings.k1 = skip.k1;
+    o.settings.k2 = skip.k2;
+    auto r = client::fetch(o);
+    INFO("k1 " << skip.k1 << " k2 " << skip.k2 << ": " << (r.ok() ? "ok" : r.status().to_string()));
+    REQUIRE(r.ok());
+    CHECK(r->reconnects >= 1);
+    CHECK(proxy.connections() >= 2);
+    CHECK(r->reason == wire::EndOfStream::COMPLETE);
+    // Each chunk arrived exactly once, in order.
+    REQUIRE(r->arrivals.size() == item().chunk_count());
+    for (size_t i = 0; i < r->arrivals.size(); ++i) CHECK(r->arrivals[i].index == i);
+    CHECK(r->arrivals.back().connection >= 1);
+    CHECK(same_positions(reconstruct(*r), local_decode(skip)));
+  }
+}
+
+TEST_CASE("fetch reports an unreachable server", "[streaming]") {
+  // A port that was free a moment ago: nobody listens there now.
+  uint16_t port = 0;
+  {
+    asio::io_context io;
+    tcp::acceptor a(io, tcp::endpoint(asio::ip::make_address("127.0.0.1"), 0));
+    port = a.local_endpoint().port();
+  }
+  client::FetchOptions o = fetch_options(port);
+  o.max_reconnects = 1;
+  const auto start = Clock::now();
+  auto r = client::fetch(o);
+  REQUIRE(!r.ok());
+  CHECK(r.status().code() == ErrorCode::kIo);
+  CHECK(Clock::now() - start < 5s);
+}
+
+#endif  // proto built
