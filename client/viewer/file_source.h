@@ -1,0 +1,84 @@
+// FileSource: plays an encoded .mocast file as if it arrived over a link of a given bandwidth.
+//
+// It cuts the file exactly as the server does (the base packet [0, base_end), then every CHNK
+// section as one payload), delivers a payload once the simulated link has carried all its
+// bytes, and stops where the server would: at the quality target, on "stop here", or at the
+// end. With frame skipping it sends the payloads a server would send (codec/chunk_filter.h),
+// built once in the background because that costs a full decode.
+#pragma once
+
+#include <functional>
+#include <future>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "client/viewer/source.h"
+#include "codec/chunk_filter.h"
+#include "codec/container.h"
+#include "codec/stream_header.h"
+#include "common/status.h"
+
+namespace mocast::viewer {
+
+class FileSource : public StreamSource {
+ public:
+  // Seconds on a monotonic clock; injectable so tests control time.
+  using Clock = std::function<double()>;
+
+  // Checks the container index, META and RDTB of `file` (untrusted bytes: errors are kParse,
+  // kCorrupt, ... from the codec) without decoding it. `label` names the file in messages.
+  // bandwidth 0 delivers one payload per poll (as fast as the viewer asks). `clock` defaults
+  // to steady_clock.
+  static StatusOr<std::unique_ptr<FileSource>> open(std::vector<uint8_t> file, std::string label,
+                                                    const SourceSettings& settings, Clock clock = {});
+  ~FileSource() override;
+
+  std::vector<SourceEvent> poll() override;
+  uint64_t bytes_received() const override;
+  void stop() override;
+  void resume() override;
+  void update_settings(std::optional<double> target_kg, std::optional<uint64_t> bandwidth_bps) override;
+  void restart(uint32_t k1, uint32_t k2) override;
+  std::string description() const override;
+
+  const StreamHeader& header() const { return header_; }
+  const std::vector<RdEntry>& rd_table() const { return rd_; }
+
+ private:
+  FileSource() = default;
+  // Size of payload `i` as sent (0 = base), filtered when frame skipping is active.
+  uint64_t payload_size(uint32_t i) const;
+  std::vector<uint8_t> payload(uint32_t i) const;
+  // Moves simulated time forward to now, adding link credit while the stream runs.
+  void advance_clock();
+  bool filter_needed() const { return settings_.k1 > 1 || settings_.k2 > 1; }
+  // Payloads present in the file: all chunks, or those starting before a cut-short end.
+  uint32_t payload_count() const;
+
+  std::vector<uint8_t> file_;
+  std::string label_;
+  ContainerIndex index_;
+  StreamHeader header_;
+  std::vector<RdEntry> rd_;
+  SourceSettings settings_;
+  Clock clock_;
+
+  uint32_t next_ = 0;         // next payload to deliver (0 = base)
+  bool running_ = true;       // false after stop, quality reached, or the end
+  bool stop_requested_ = false;  // "stop here": after the payload in flight
+  bool end_pending_ = false;  // a kEnd to report at the next poll
+  std::string end_message_;
+  double credit_bytes_ = 0;   // carried by the link towards payload next_
+  double last_time_ = 0;
+  bool polled_ = false;
+  uint64_t delivered_bytes_ = 0;  // whole payloads handed out, over all restarts
+
+  // Frame skipping: the filter and the future that builds it.
+  std::shared_ptr<const ChunkFilter> filter_;
+  std::future<StatusOr<ChunkFilter>> filter_job_;
+  std::optional<Status> filter_error_;
+};
+
+}  // namespace mocast::viewer
