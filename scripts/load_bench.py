@@ -38,7 +38,7 @@ def memory_kib(pid):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--build", default=os.path.join(REPO, "build-stream"))
+    ap.add_argument("--build", default=os.path.join(REPO, "build"))
     ap.add_argument("--clients", type=int, default=200)
     ap.add_argument("--seconds", type=float, default=15)
     ap.add_argument("--bandwidth", default="1M")

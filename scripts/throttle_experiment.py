@@ -138,7 +138,7 @@ def print_table(title, results, with_paper):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--build", default=os.path.join(REPO, "build-stream"))
+    ap.add_argument("--build", default=os.path.join(REPO, "build"))
     ap.add_argument("--sequences", default="pcow,pdance,chickenCrossing")
     ap.add_argument("--bandwidth", default="4.49M")
     ap.add_argument("--second-bandwidth", default="1M")

@@ -2,7 +2,7 @@
 // "Measured side by side"; issue 7 targets). A program that prints figures, not a test.
 //
 //   bench_codec [--quick] [--json] [--threads T] [--data DIR] [--no-table3] [--draco-speed S]
-//               [paths...]
+//               [--zstd-raw-all] [paths...]
 //
 // Without paths it runs chickenCrossing, pcow, pdance, samba and horse-gallop under DIR
 // (default: the build tree's test-data, unpacked by ctest's fixture or by hand with
@@ -22,25 +22,26 @@
 //      zigzagged difference modulo 2^b to the same coordinate of the previous frame ("delta");
 //      the whole sequence is one zstd frame at level 19; triangle indices (uint32 LE) are a
 //      second zstd frame at level 19, sent once; plus a 38-byte header (N, F, T, b, mode, box).
-//      Both modes are measured; the smaller is reported and named.
+//      Delta is measured at every depth and raw at 8, 12 and 16 (every depth with
+//      --zstd-raw-all: zstd -19 over the whole sequence costs seconds per depth, and raw comes
+//      out 1.2 to 3.5 times larger than delta on these sequences); the smaller is reported and
+//      named.
 //   3. "Draco per frame" (libdraco from Debian): each frame a draco::Mesh (positions and the
 //      shared triangles), edgebreaker, position quantisation b bits (Draco quantises in the
 //      frame's own bounding cube), speed options enc = dec = S (default 0: Draco's best
 //      compression, the strictest baseline for us); the rate is the sum of the per-frame
 //      buffers (connectivity re-sent per frame, as Draco per frame does).
-//      Edgebreaker renumbers the points. To compare with the original we need the permutation:
-//      the same mesh is encoded once more with a second, lossless GENERIC attribute holding
-//      each vertex's original index; its decode gives point -> original vertex. The traversal
-//      depends only on connectivity and options, so it is the same for the position-only
-//      stream; this is checked on every frame (each decoded position must lie within half a
-//      quantisation step of the original vertex it is mapped to), and a frame that fails the
-//      check gets its own id-attribute map (counted as "remaps"). The id encode is never
-//      counted in the rate. Vertices Draco drops (unreferenced ones) are filled with their
-//      original position (in Draco's favour) and counted.
+//      Edgebreaker renumbers the points. To compare with the original we need the permutation.
+//      The traversal depends on connectivity and coder options, not on positions, so a probe
+//      encode of the same mesh with vertex v moved to (v, 0, 0) at 24 bits decodes to
+//      point -> original vertex. The map is checked on every frame (each decoded position must
+//      lie within half a quantisation step of the original vertex it is mapped to, else the run
+//      fails), and the probe is never counted in the rate. Vertices Draco drops (unreferenced
+//      ones) are filled with their original position (in Draco's favour) and counted.
 //   4. The bpvf each method needs for KG = 0.5 %: bpvf interpolated linearly in log(KG) between
 //      the two measured points around 0.5 % (log-linear, because each quantisation bit halves
 //      the error at a roughly constant cost in bits), or extrapolated from the nearest two
-//      (marked "ext"). Baseline bit depths below 8 are added only when 8 bits is already below
+//      (marked "e"). Baseline bit depths below 8 are added only when 8 bits is already below
 //      0.5 %, to bracket it. Then the ratios mocast/Draco and mocast/zstd against the targets
 //      of issue 4 (<= 1/2 of Draco, < zstd) and issue 7 (<= 1/10 of Draco, <= 1/4 of zstd).
 //   5. The paper's Table 3 settings (analysis.segments = S, clusters automatic, target_bpvf =
@@ -92,6 +93,7 @@ struct Config {
   bool table3 = true;
   int threads = 0;
   int draco_speed = 0;
+  bool zstd_raw_all = false;  // raw mode at every depth, not only at 8, 12, 16
   std::string data_dir = MOCAST_TEST_DATA_DIR;
 };
 
@@ -264,8 +266,9 @@ struct ZstdPoint {
   int bits = 0;
   uint64_t bytes_raw = 0, bytes_delta = 0;
   double bpvf_raw = 0, bpvf_delta = 0, kg = 0;
-  double best_bpvf() const { return std::min(bpvf_raw, bpvf_delta); }
-  const char* best_mode() const { return bpvf_delta <= bpvf_raw ? "delta" : "raw"; }
+  bool raw_measured = false;
+  double best_bpvf() const { return raw_measured ? std::min(bpvf_raw, bpvf_delta) : bpvf_delta; }
+  const char* best_mode() const { return !raw_measured || bpvf_delta <= bpvf_raw ? "delta" : "raw"; }
 };
 
 uint64_t zstd_size(const std::vector<uint8_t>& data, int level) {
@@ -288,7 +291,7 @@ uint64_t zstd_connectivity_bytes(const Animation& anim) {
   return zstd_size(tri, kZstdLevel);
 }
 
-ZstdPoint run_zstd(const Animation& anim, int bits, uint64_t connectivity_bytes) {
+ZstdPoint run_zstd(const Animation& anim, int bits, uint64_t connectivity_bytes, bool measure_raw) {
   ZstdPoint p;
   p.bits = bits;
   const uint32_t N = anim.num_vertices, F = anim.num_frames;
@@ -320,8 +323,14 @@ ZstdPoint run_zstd(const Animation& anim, int bits, uint64_t connectivity_bytes)
     buf[i * width] = uint8_t(v);
     if (width == 2) buf[i * width + 1] = uint8_t(v >> 8);
   };
-  for (size_t i = 0; i < count; ++i) put(i, q[i]);
-  p.bytes_raw = zstd_size(buf, kZstdLevel) + connectivity_bytes + kZstdHeaderBytes;
+  if (measure_raw) {
+    for (size_t i = 0; i < count; ++i) put(i, q[i]);
+    p.bytes_raw = zstd_size(buf, kZstdLevel) + connectivity_bytes + kZstdHeaderBytes;
+    p.bpvf_raw = mocast::bits_per_vertex_frame(p.bytes_raw, N, F);
+    p.raw_measured = true;
+  } else {
+    for (size_t i = 0; i < size_t(N) * 3; ++i) put(i, q[i]);  // frame 0 is stored as is in delta mode
+  }
   // Delta to the previous frame modulo 2^b, as a signed value in [-2^(b-1), 2^(b-1)) zigzagged
   // into b bits: lossless, same width, and small motions become small numbers.
   const size_t frame = size_t(N) * 3;
@@ -331,7 +340,6 @@ ZstdPoint run_zstd(const Animation& anim, int bits, uint64_t connectivity_bytes)
     put(i, s >= 0 ? uint32_t(s) << 1 : (uint32_t(-s) << 1) - 1);
   }
   p.bytes_delta = zstd_size(buf, kZstdLevel) + connectivity_bytes + kZstdHeaderBytes;
-  p.bpvf_raw = mocast::bits_per_vertex_frame(p.bytes_raw, N, F);
   p.bpvf_delta = mocast::bits_per_vertex_frame(p.bytes_delta, N, F);
   return p;
 }
@@ -346,19 +354,16 @@ struct DracoPoint {
   uint64_t bytes = 0;
   double bpvf = 0, kg = 0;
   double encode_s = 0, decode_s = 0;
-  uint32_t remaps = 0;       // frames whose point order differed from frame 0's id map
   uint32_t dropped = 0;      // original vertices absent from Draco's output (per frame, max)
 };
 
-// A draco::Mesh with the animation's triangles and one position per vertex (identity
-// point-to-value mapping, no deduplication: exactly the input vertices), optionally with a
-// GENERIC uint32 attribute holding each vertex's index.
+// A draco::Mesh with the animation's triangles and one position per vertex: identity
+// point-to-value mapping, no deduplication, so exactly the input vertices.
 struct DracoMeshBuilder {
   draco::Mesh mesh;
   int position_att = -1;
-  int id_att = -1;
 
-  DracoMeshBuilder(const Animation& anim, bool with_ids) {
+  explicit DracoMeshBuilder(const Animation& anim) {
     mesh.set_num_points(anim.num_vertices);
     for (size_t t = 0; t < anim.num_triangles(); ++t) {
       draco::Mesh::Face face;
@@ -368,17 +373,17 @@ struct DracoMeshBuilder {
     draco::GeometryAttribute pos;
     pos.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false, 12, 0);
     position_att = mesh.AddAttribute(pos, true, anim.num_vertices);
-    if (with_ids) {
-      draco::GeometryAttribute ids;
-      ids.Init(draco::GeometryAttribute::GENERIC, nullptr, 1, draco::DT_UINT32, false, 4, 0);
-      id_att = mesh.AddAttribute(ids, true, anim.num_vertices);
-      for (uint32_t v = 0; v < anim.num_vertices; ++v)
-        mesh.attribute(id_att)->SetAttributeValue(draco::AttributeValueIndex(v), &v);
-    }
   }
   void set_frame(const Animation& anim, uint32_t f) {
     for (uint32_t v = 0; v < anim.num_vertices; ++v)
       mesh.attribute(position_att)->SetAttributeValue(draco::AttributeValueIndex(v), anim.vertex(f, v));
+  }
+  // Vertex v at (v, 0, 0): a probe whose decoded x coordinate names the original vertex.
+  void set_probe(const Animation& anim) {
+    for (uint32_t v = 0; v < anim.num_vertices; ++v) {
+      const float xyz[3] = {float(v), 0.0f, 0.0f};
+      mesh.attribute(position_att)->SetAttributeValue(draco::AttributeValueIndex(v), xyz);
+    }
   }
 };
 
@@ -388,17 +393,23 @@ void configure_draco(draco::Encoder& enc, int bits, int speed) {
   enc.SetEncodingMethod(draco::MESH_EDGEBREAKER_ENCODING);
 }
 
-// Decoded point -> original vertex, from an encode of frame f carrying the id attribute.
-bool draco_point_map(const Animation& anim, uint32_t f, int bits, int speed, std::vector<uint32_t>& map,
-                     std::string* error) {
-  DracoMeshBuilder builder(anim, true);
-  builder.set_frame(anim, f);
+constexpr int kProbeBits = 24;
+
+// Decoded point -> original vertex. Edgebreaker numbers points in its traversal order, which
+// depends on connectivity and the coder options but not on the positions; so the same mesh with
+// each vertex moved to (index, 0, 0) and quantised finely enough (24 bits: a step far below 1
+// for any N < 2^20) decodes to the permutation. (A second GENERIC attribute carrying the ids
+// was tried first: it changes the traversal, so its map does not fit the position-only stream.)
+// run_draco checks the map against every frame's positions.
+bool draco_point_map(const Animation& anim, int speed, std::vector<uint32_t>& map, std::string* error) {
+  DracoMeshBuilder builder(anim);
+  builder.set_probe(anim);
   draco::Encoder enc;
-  configure_draco(enc, bits, speed);
+  configure_draco(enc, kProbeBits, speed);
   draco::EncoderBuffer buffer;
   const draco::Status st = enc.EncodeMeshToBuffer(builder.mesh, &buffer);
   if (!st.ok()) {
-    *error = "draco encode (ids): " + st.error_msg_string();
+    *error = "draco encode (probe): " + st.error_msg_string();
     return false;
   }
   draco::DecoderBuffer in;
@@ -406,24 +417,21 @@ bool draco_point_map(const Animation& anim, uint32_t f, int bits, int speed, std
   draco::Decoder dec;
   auto decoded_or = dec.DecodeMeshFromBuffer(&in);
   if (!decoded_or.ok()) {
-    *error = "draco decode (ids): " + decoded_or.status().error_msg_string();
+    *error = "draco decode (probe): " + decoded_or.status().error_msg_string();
     return false;
   }
   const std::unique_ptr<draco::Mesh> decoded = std::move(decoded_or).value();
-  const draco::PointAttribute* ids = decoded->GetNamedAttribute(draco::GeometryAttribute::GENERIC);
-  if (!ids) {
-    *error = "draco dropped the id attribute";
-    return false;
-  }
+  const draco::PointAttribute* pos = decoded->GetNamedAttribute(draco::GeometryAttribute::POSITION);
   map.resize(decoded->num_points());
   for (uint32_t p = 0; p < map.size(); ++p) {
-    uint32_t id = 0;
-    ids->ConvertValue<uint32_t, 1>(ids->mapped_index(draco::PointIndex(p)), &id);
-    if (id >= anim.num_vertices) {
-      *error = "draco id attribute out of range";
+    float xyz[3];
+    pos->ConvertValue<float, 3>(pos->mapped_index(draco::PointIndex(p)), xyz);
+    const long id = std::lround(xyz[0]);
+    if (id < 0 || id >= long(anim.num_vertices) || std::abs(xyz[0] - float(id)) > 0.25f) {
+      *error = "draco probe decoded to a non-index position";
       return false;
     }
-    map[p] = id;
+    map[p] = uint32_t(id);
   }
   return true;
 }
@@ -433,8 +441,8 @@ DracoPoint run_draco(const Animation& anim, int bits, int speed) {
   p.bits = bits;
   const uint32_t N = anim.num_vertices, F = anim.num_frames;
   std::vector<uint32_t> map;
-  if (!draco_point_map(anim, 0, bits, speed, map, &p.error)) return p;
-  DracoMeshBuilder builder(anim, false);
+  if (!draco_point_map(anim, speed, map, &p.error)) return p;
+  DracoMeshBuilder builder(anim);
   std::vector<float> decoded_positions(anim.positions.size());
   std::vector<uint8_t> covered(N);
   draco::Encoder enc;
@@ -473,28 +481,23 @@ DracoPoint run_draco(const Animation& anim, int bits, int speed) {
     const double range = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
     const double tolerance = 0.5 * range / double((1u << bits) - 1) * 1.01 + 1e-6 * range + 1e-12;
     auto place = [&](const std::vector<uint32_t>& m) {
-      if (m.size() != decoded->num_points()) { progress("DBG size %zu vs %u", m.size(), decoded->num_points()); return false; }
+      if (m.size() != decoded->num_points()) return false;
       std::fill(covered.begin(), covered.end(), 0);
       for (uint32_t pt = 0; pt < m.size(); ++pt) {
         float xyz[3];
         pos->ConvertValue<float, 3>(pos->mapped_index(draco::PointIndex(pt)), xyz);
         const float* orig = anim.vertex(f, m[pt]);
         for (int a = 0; a < 3; ++a)
-          if (std::abs(double(xyz[a]) - double(orig[a])) > tolerance) { progress("DBG pt %u -> %u axis %d: %g vs %g tol %g", pt, m[pt], a, xyz[a], orig[a], tolerance); return false; }
+          if (std::abs(double(xyz[a]) - double(orig[a])) > tolerance) return false;
         std::copy(xyz, xyz + 3, decoded_positions.data() + (size_t(f) * N + m[pt]) * 3);
         covered[m[pt]] = 1;
       }
       return true;
     };
     if (!place(map)) {
-      std::vector<uint32_t> frame_map;
-      if (!draco_point_map(anim, f, bits, speed, frame_map, &p.error)) return p;
-      ++p.remaps;
-      if (!place(frame_map)) {
-        p.error = "draco output does not match the input within its quantisation step (frame " +
-                  std::to_string(f) + ")";
-        return p;
-      }
+      p.error = "draco output does not match the input within its quantisation step (frame " +
+                std::to_string(f) + "): the point map is wrong";
+      return p;
     }
     uint32_t dropped = 0;
     for (uint32_t v = 0; v < N; ++v)
@@ -541,7 +544,7 @@ constexpr PaperRow kPaperTable3[] = {
 int usage() {
   std::fprintf(stderr,
                "usage: bench_codec [--quick] [--json] [--threads T] [--data DIR] [--no-table3]\n"
-               "                   [--draco-speed S] [paths...]\n");
+               "                   [--draco-speed S] [--zstd-raw-all] [paths...]\n");
   return 1;
 }
 
@@ -565,6 +568,8 @@ int main(int argc, char** argv) {
       cfg.quick = true;
     else if (arg == "--json")
       cfg.json = true;
+    else if (arg == "--zstd-raw-all")
+      cfg.zstd_raw_all = true;
     else if (arg == "--no-table3")
       cfg.table3 = false;
     else if (arg == "--threads" && (v = value()))
@@ -595,20 +600,29 @@ int main(int argc, char** argv) {
   out.text("bench_codec: mocast vs quantised positions + zstd vs Draco per frame\n");
   out.text("parameters: mocast target_kg {");
   for (double t : mocast_targets) out.text(" %g", t);
-  out.text(" } (other EncodeOptions at defaults), threads %d (0 = all cores);\n", cfg.threads);
+  const mocast::EncodeOptions defaults;
+  out.text(" }, otherwise EncodeOptions defaults: clusters %d segments %d (0 = automatic), alpha %g,\n"
+           "  max_segment_size %u, base %g, chunk %g of the coefficients, vertex order stored;\n"
+           "  encode and decode threads %d (0 = all cores)\n",
+           defaults.analysis.clusters, defaults.analysis.segments, defaults.analysis.alpha,
+           defaults.analysis.max_segment_size, defaults.base_fraction, defaults.chunk_fraction, cfg.threads);
   out.text("  zstd: level %d, b in {", kZstdLevel);
   for (int b : zstd_bits) out.text(" %d", b);
-  out.text(" } over the sequence's per-axis box, raw or previous-frame delta (better shown),\n"
-           "        triangles zstd'd once, %llu-byte header;\n", (unsigned long long)kZstdHeaderBytes);
+  out.text(" } over the sequence's per-axis box, previous-frame delta at every depth, raw at %s\n"
+           "        (the better is reported), triangles zstd'd once, %llu-byte header;\n",
+           cfg.zstd_raw_all ? "every depth" : "depths 8, 12, 16 (--zstd-raw-all: every depth)",
+           (unsigned long long)kZstdHeaderBytes);
   out.text("  draco %s per frame: edgebreaker, speed enc=dec=%d, position bits {", draco::kDracoVersion,
            cfg.draco_speed);
   for (int b : draco_bits) out.text(" %d", b);
-  out.text(" } (lower added only to bracket KG %.2f %%); point order mapped back by an id attribute;\n",
+  out.text(" } (lower added only to bracket KG %.2f %%); point order mapped back by a probe encode;\n",
            kTargetKg);
   out.text("  KG: consensus form, percent; bpvf: all bytes * 8 / (N * F); bpvf at KG %.2f %% is\n"
            "  interpolated linearly in log(KG) ('ext' = extrapolated).\n\n", kTargetKg);
   out.row({{"table", "parameters"}, {"mocast_target_kg", mocast_targets}, {"threads", cfg.threads},
-           {"zstd_level", kZstdLevel}, {"zstd_bits", zstd_bits}, {"zstd_header_bytes", kZstdHeaderBytes},
+           {"mocast_alpha", defaults.analysis.alpha}, {"mocast_max_segment_size", defaults.analysis.max_segment_size},
+           {"mocast_base_fraction", defaults.base_fraction}, {"mocast_chunk_fraction", defaults.chunk_fraction},
+           {"zstd_level", kZstdLevel}, {"zstd_bits", zstd_bits}, {"zstd_raw_all", cfg.zstd_raw_all}, {"zstd_header_bytes", kZstdHeaderBytes},
            {"draco_speed", cfg.draco_speed}, {"draco_bits", draco_bits}, {"target_kg", kTargetKg}});
 
   std::vector<SequenceResult> results;
@@ -691,23 +705,33 @@ int main(int argc, char** argv) {
         const double kg = run_one(b);
         if (b == coarsest) coarsest_kg = kg;
       }
-      while (coarsest_kg >= 0 && coarsest_kg < kTargetKg && coarsest > 4) coarsest_kg = run_one(--coarsest);
+      while (coarsest_kg >= 0 && coarsest_kg < kTargetKg && coarsest > 4) {
+        out.text("    (%d bits added: %d bits is already below KG %.2f %%)\n", coarsest - 1, coarsest, kTargetKg);
+        coarsest_kg = run_one(--coarsest);
+      }
     };
     with_coarser(zstd_bits, [&](int bits) {
-      const ZstdPoint z = run_zstd(anim, bits, conn_bytes);
+      const bool raw = cfg.zstd_raw_all || bits % 4 == 0;
+      const ZstdPoint z = run_zstd(anim, bits, conn_bytes, raw);
       res.zstd.push_back({z.best_bpvf(), z.kg});
-      out.text("    %4d %10llu %10llu %8.4f %8.4f %6s %8.4f\n", z.bits, (unsigned long long)z.bytes_raw,
-               (unsigned long long)z.bytes_delta, z.bpvf_raw, z.bpvf_delta, z.best_mode(), z.kg);
-      out.row({{"table", "zstd"}, {"sequence", name}, {"bits", z.bits}, {"bytes_raw", z.bytes_raw},
-               {"bytes_delta", z.bytes_delta}, {"bpvf_raw", z.bpvf_raw}, {"bpvf_delta", z.bpvf_delta},
-               {"best", z.best_mode()}, {"kg", z.kg}, {"connectivity_bytes", conn_bytes}});
+      out.text("    %4d %10s %10llu %8s %8.4f %6s %8.4f\n", z.bits,
+               raw ? std::to_string(z.bytes_raw).c_str() : "-", (unsigned long long)z.bytes_delta,
+               raw ? fmt_num(z.bpvf_raw, "%.4f").c_str() : "-", z.bpvf_delta, z.best_mode(), z.kg);
+      nlohmann::json row = {{"table", "zstd"}, {"sequence", name}, {"bits", z.bits},
+                            {"bytes_delta", z.bytes_delta}, {"bpvf_delta", z.bpvf_delta},
+                            {"best", z.best_mode()}, {"best_bpvf", z.best_bpvf()}, {"kg", z.kg},
+                            {"connectivity_bytes", conn_bytes}};
+      if (raw) {
+        row["bytes_raw"] = z.bytes_raw;
+        row["bpvf_raw"] = z.bpvf_raw;
+      }
+      out.row(row);
       return z.kg;
     });
 
     // --- Draco per frame
-    out.text("  Draco per frame (edgebreaker, speed %d/%d):\n    %4s %10s %8s %8s %8s %8s %6s %7s\n",
-             cfg.draco_speed, cfg.draco_speed, "bits", "bytes", "bpvf", "KG%", "enc_s", "dec_s", "remaps",
-             "dropped");
+    out.text("  Draco per frame (edgebreaker, speed %d/%d):\n    %4s %10s %8s %8s %8s %8s %7s\n",
+             cfg.draco_speed, cfg.draco_speed, "bits", "bytes", "bpvf", "KG%", "enc_s", "dec_s", "dropped");
     with_coarser(draco_bits, [&](int bits) {
       progress("[%6.1f s] %s: draco %d bits", seconds_since(bench_t0), name.c_str(), bits);
       const DracoPoint d = run_draco(anim, bits, cfg.draco_speed);
@@ -718,11 +742,11 @@ int main(int argc, char** argv) {
         return -1.0;
       }
       res.draco.push_back({d.bpvf, d.kg});
-      out.text("    %4d %10llu %8.4f %8.4f %8.2f %8.2f %6u %7u\n", d.bits, (unsigned long long)d.bytes, d.bpvf,
-               d.kg, d.encode_s, d.decode_s, d.remaps, d.dropped);
+      out.text("    %4d %10llu %8.4f %8.4f %8.2f %8.2f %7u\n", d.bits, (unsigned long long)d.bytes, d.bpvf,
+               d.kg, d.encode_s, d.decode_s, d.dropped);
       out.row({{"table", "draco"}, {"sequence", name}, {"bits", d.bits}, {"speed", cfg.draco_speed},
                {"bytes", d.bytes}, {"bpvf", d.bpvf}, {"kg", d.kg}, {"encode_s", d.encode_s},
-               {"decode_s", d.decode_s}, {"remaps", d.remaps}, {"dropped_vertices", d.dropped}});
+               {"decode_s", d.decode_s}, {"dropped_vertices", d.dropped}});
       return d.kg;
     });
     res.mocast_at = bpvf_at_kg(res.mocast, kTargetKg, &res.mocast_ext);

@@ -1,0 +1,94 @@
+// libFuzzer target: arbitrary bytes into the .mocast decoder (issue 4: "safe on untrusted
+// bytes"). Built only with MOCAST_BUILD_FUZZERS (clang); run by scripts/fuzz.sh.
+//
+// Checks, beyond "no crash, no sanitizer report":
+// - decode_file() on the input;
+// - the progressive path as a client drives it: ProgressiveDecoder::open() on the whole input,
+//   then add_chunk() for every CHNK section the index lists, clipped to the bytes present (a
+//   truncated transfer), then reconstruct(); the result has the shape the header declares;
+// - determinism: when decode_file() succeeds, the progressive decode (a second, independent
+//   decode of the same bytes, on two threads) gives bit-identical positions and triangles: the
+//   GFT basis rebuild must not depend on thread scheduling or uninitialised memory. (Two decodes
+//   rather than three: each costs a basis rebuild, slow under the sanitizers.)
+// - a quarter of the inputs (by a hash of the bytes, so a crash reproduces) are decoded once
+//   more with frame skipping k1 = 2, k2 = 3: the fill-from-nearest-frame path on unfiltered
+//   chunks.
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#include "codec/decoder.h"
+#include "common/animation.h"
+
+namespace {
+
+[[noreturn]] void fail(const char* what) {
+  std::fprintf(stderr, "fuzz_decoder: %s\n", what);
+  std::abort();
+}
+
+bool same(const mocast::Animation& a, const mocast::Animation& b) {
+  return a.num_vertices == b.num_vertices && a.num_frames == b.num_frames && a.triangles == b.triangles &&
+         a.positions.size() == b.positions.size() &&
+         // Bitwise, so that NaNs from a hostile stream still compare.
+         std::memcmp(a.positions.data(), b.positions.data(), a.positions.size() * sizeof(float)) == 0;
+}
+
+void check_shape(const mocast::Animation& a) {
+  if (a.positions.size() != size_t(a.num_vertices) * a.num_frames * 3) fail("positions do not match N * F");
+  for (uint32_t index : a.triangles)
+    if (index >= a.num_vertices) fail("triangle index out of range");
+}
+
+uint32_t fnv1a(const uint8_t* data, size_t size) {
+  uint32_t h = 2166136261u;
+  for (size_t i = 0; i < size; ++i) h = (h ^ data[i]) * 16777619u;
+  return h;
+}
+
+// Returns whether open() succeeded; `out` holds the reconstruction then.
+bool progressive(const uint8_t* data, size_t size, const mocast::DecoderOptions& options,
+                 mocast::Animation& out) {
+  // The size a client would fetch first; exercised for its own bounds checks.
+  (void)mocast::ProgressiveDecoder::base_packet_size(data, size);
+  mocast::ProgressiveDecoder decoder;
+  if (!decoder.open(data, size, options).ok()) return false;
+  const mocast::ContainerIndex& index = decoder.index();
+  while (!decoder.stream_ended() && decoder.chunks_received() < index.chunk_sections.size()) {
+    const mocast::SectionEntry& e = index.sections[index.chunk_sections[decoder.chunks_received()]];
+    if (e.offset >= size) break;
+    const size_t length = size_t(std::min<uint64_t>(e.length, size - e.offset));
+    if (!decoder.add_chunk(data + e.offset, length).ok()) break;
+  }
+  decoder.reconstruct(out);
+  check_shape(out);
+  if (out.num_vertices != decoder.header().num_vertices || out.num_frames != decoder.header().num_frames)
+    fail("reconstruction shape differs from the header");
+  return true;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const std::vector<uint8_t> file(data, data + size);
+  mocast::DecodeLimits limits;
+  limits.options.threads = 2;  // the basis rebuild's threaded path, deterministically joined
+  auto first = mocast::decode_file(file, limits);
+  if (first.ok()) check_shape(*first);
+  mocast::DecoderOptions options;
+  options.threads = 2;
+  mocast::Animation second;
+  const bool opened = progressive(data, size, options, second);
+  // decode_file() is open() plus add_chunk() until the bytes end, stopping at the first error;
+  // when it succeeded, the progressive loop (which does the same) must agree bit for bit.
+  if (first.ok() && !opened) fail("decode_file succeeded but open() failed on the same bytes");
+  if (first.ok() && !same(*first, second)) fail("two decodes of the same bytes differ");
+  if (opened && (fnv1a(data, size) & 3) == 0) {
+    options.skip = {2, 3};
+    mocast::Animation skipped;
+    progressive(data, size, options, skipped);
+  }
+  return 0;
+}
