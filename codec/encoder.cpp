@@ -318,12 +318,13 @@ StatusOr<std::vector<RdEntry>> measure_rd(const Animation& reference, const std:
   return table;
 }
 
-// Bits of the embedded stream plus the side information at `step`.
-uint64_t stream_bits(const Transformed& t, const EncodeOptions& options, double step) {
-  const EmbeddedStream e = encode_embedded(t.layout, quantise(t, step));
-  const uint64_t side_bytes = t.connectivity.size() + write_maps(t.maps).size() +
-                              (options.store_vertex_order ? write_vertex_order(t.new_to_old).size() : 0);
-  return e.unit_start.back() + 8 * side_bytes;
+// Bits of the whole file the encoder would write at `step` (every section, every chunk header;
+// the rate-distortion values do not change the size).
+uint64_t stream_bits(const Animation& anim, const Transformed& t, const EncodeOptions& options, double step) {
+  const Quantised q = quantise(t, step);
+  const EmbeddedStream e = encode_embedded(t.layout, q);
+  EncodeReport unused;
+  return 8 * uint64_t(assemble(anim, options, t, q, e, chunk_cuts(e, options, q.nonzero), step, {}, unused).file.size());
 }
 
 // The quantisation step: given, from a target KG error (the complete stream's error grows with
@@ -344,7 +345,7 @@ double choose_step(const Transformed& t, const EncodeOptions& options, double di
     double lo = diagonal * 1e-7, hi = diagonal * 0.5;
     for (int i = 0; i < 24 && hi / lo > 1.02; ++i) {
       const double mid = std::sqrt(lo * hi);
-      (double(stream_bits(t, options, mid)) > budget_bits ? lo : hi) = mid;
+      (double(stream_bits(anim, t, options, mid)) > budget_bits ? lo : hi) = mid;
     }
     return hi;
   }
@@ -381,7 +382,7 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
     MOCAST_RETURN_IF_ERROR(transform(anim, candidate_options, candidate, candidate_report));
     const auto coding_start = Clock::now();
     const double candidate_step = choose_step(candidate, options, diagonal, anim);
-    const uint64_t bits = stream_bits(candidate, options, candidate_step);
+    const uint64_t bits = stream_bits(anim, candidate, options, candidate_step);
     candidate_report.coding_s = seconds_since(coding_start);
     if (c == 0 || bits < best_bits) {
       report = candidate_report;

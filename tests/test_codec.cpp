@@ -249,3 +249,23 @@ TEST_CASE("frame skipping fills skipped frames from the same segment", "[codec][
   REQUIRE(kg_skip >= kg_full);
   REQUIRE(kg_skip < 100.0);  // filled frames are near their neighbours, not garbage
 }
+
+TEST_CASE("a target rate is met from below, a target KG error from below", "[codec][target]") {
+  EncodeOptions o = small_options();
+  o.target_bpvf = 0.8;
+  EncodeReport report;
+  auto encoded = encode_animation(small_sample(), o, &report);
+  REQUIRE(encoded.ok());
+  REQUIRE(report.bpvf <= 0.8);
+  REQUIRE(report.bpvf > 0.6);  // and not far below: the bisection stops within 2 % in step
+
+  EncodeOptions k = small_options();
+  k.target_kg = 0.3;
+  auto by_quality = encode_animation(small_sample(), k, &report);
+  REQUIRE(by_quality.ok());
+  auto decoded = decode_file(*by_quality);
+  REQUIRE(decoded.ok());
+  const double kg = kg_error(small_sample(), *decoded);
+  REQUIRE(kg <= 0.3 * 1.001);
+  REQUIRE(kg > 0.2);
+}
