@@ -34,7 +34,6 @@ struct ProgressiveDecoder::State {
   std::vector<uint32_t> output_triangles;
   std::vector<uint32_t> new_to_old;       // empty when the order is not restored
   std::vector<SegmentBasis> bases;        // unique bases
-  std::vector<Eigen::MatrixXf> float_bases;  // the same in single precision, for synthesis
   std::vector<uint32_t> basis_of_segment;
   std::vector<SpihtDecoder> blocks;
   std::vector<std::vector<double>> rank_weights;  // per cluster: temporal_weights
@@ -131,8 +130,6 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
     s->basis_of_segment.push_back(it->second);
   }
   s->bases = build_segment_bases(adjacency, to_build, options.threads);
-  // Synthesis runs in single precision (the output is float anyway): half the memory traffic.
-  for (const SegmentBasis& basis : s->bases) s->float_bases.push_back(basis.vectors.cast<float>());
   s->times.basis_s = seconds_since(basis_start);
 
   s->blocks.reserve(s->layout.blocks.size());
@@ -246,7 +243,8 @@ uint64_t ProgressiveDecoder::significant_coefficients() const {
 
 void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
   const CodedSegment& segment = layout.segments[seg];
-  const Eigen::MatrixXf& basis = float_bases[basis_of_segment[seg]];
+  // Synthesis runs in single precision, like the basis (the output is float anyway).
+  const Eigen::MatrixXf& basis = bases[basis_of_segment[seg]].vectors;
   const uint32_t n = uint32_t(segment.vertices.size());
   const uint32_t n_all = header.num_vertices;
   const auto& frames = layout.cluster_frames[segment.cluster];

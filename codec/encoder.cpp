@@ -98,7 +98,7 @@ Status transform(const Animation& anim, const EncodeOptions& options, Transforme
         for (int k = 0; k < 3; ++k) x(i, 3 * r + k) = p[k];
       }
     }
-    Eigen::MatrixXd g = bases[basis_of_segment[s]].vectors.transpose() * x;
+    Eigen::MatrixXd g = bases[basis_of_segment[s]].vectors.cast<double>().transpose() * x;
     temporal_forward(g, uint32_t(frames.size()));
     const auto& weights = t.rank_weights[segment.cluster];
     for (uint32_t r = 0; r < frames.size(); ++r) g.middleCols(3 * r, 3) *= weights[r];

@@ -8,40 +8,40 @@
 namespace mocast {
 namespace {
 
-Eigen::MatrixXd laplacian(const VertexAdjacency& local) {
+Eigen::MatrixXf laplacian(const VertexAdjacency& local) {
   const uint32_t n = local.num_vertices();
-  Eigen::MatrixXd L = Eigen::MatrixXd::Zero(n, n);
+  Eigen::MatrixXf L = Eigen::MatrixXf::Zero(n, n);
   for (uint32_t v = 0; v < n; ++v) {
-    L(v, v) = double(local.degree(v));
-    for (const uint32_t* w = local.begin(v); w != local.end(v); ++w) L(v, *w) = -1.0;
+    L(v, v) = float(local.degree(v));
+    for (const uint32_t* w = local.begin(v); w != local.end(v); ++w) L(v, *w) = -1.0f;
   }
   return L;
 }
 
 // Replaces columns [first, first + m) of `vectors` by the canonical basis of their span.
-void canonicalise_group(Eigen::MatrixXd& vectors, Eigen::Index first, Eigen::Index m) {
-  const Eigen::MatrixXd U = vectors.middleCols(first, m);
+void canonicalise_group(Eigen::MatrixXf& vectors, Eigen::Index first, Eigen::Index m) {
+  const Eigen::MatrixXd U = vectors.middleCols(first, m).cast<double>();
   Eigen::MatrixXd residual = U * U.transpose();  // projector onto the subspace, column by column
   for (Eigen::Index k = 0; k < m; ++k) {
     Eigen::Index pivot = 0;
     double best = -1;
     for (Eigen::Index c = 0; c < residual.cols(); ++c) {
       const double norm = residual.col(c).squaredNorm();
-      if (norm > best * (1 + 1e-9)) {  // strictly larger beyond noise: lowest index wins ties
+      if (norm > best * (1 + 1e-4)) {  // strictly larger beyond float noise: lowest index wins ties
         best = norm;
         pivot = c;
       }
     }
     Eigen::VectorXd q = residual.col(pivot) / std::sqrt(best);
-    vectors.col(first + k) = q;
+    vectors.col(first + k) = q.cast<float>();
     residual -= q * (q.transpose() * residual);
   }
 }
 
-void canonicalise_sign(Eigen::Ref<Eigen::VectorXd> v) {
-  const double max_abs = v.cwiseAbs().maxCoeff();
+void canonicalise_sign(Eigen::Ref<Eigen::VectorXf> v) {
+  const float max_abs = v.cwiseAbs().maxCoeff();
   for (Eigen::Index i = 0; i < v.size(); ++i) {
-    if (std::abs(v(i)) >= max_abs * (1 - 1e-9)) {
+    if (std::abs(v(i)) >= max_abs * (1 - 1e-4f)) {
       if (v(i) < 0) v = -v;
       return;
     }
@@ -57,12 +57,12 @@ SegmentBasis build_segment_basis(const VertexAdjacency& adjacency, const std::ve
   if (n == 0) return basis;
   if (n == 1) {
     basis.eigenvalues = {0.0};
-    basis.vectors = Eigen::MatrixXd::Ones(1, 1);
+    basis.vectors = Eigen::MatrixXf::Ones(1, 1);
     return basis;
   }
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(laplacian(local));
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXf> solver(laplacian(local));
   basis.vectors = solver.eigenvectors();
-  const Eigen::VectorXd& values = solver.eigenvalues();
+  const Eigen::VectorXd values = solver.eigenvalues().cast<double>();
   basis.eigenvalues.assign(values.data(), values.data() + n);
   const double tolerance = kRepeatedTolerance * std::max(1.0, values(n - 1));
   for (Eigen::Index first = 0; first < n;) {

@@ -4,16 +4,18 @@
 // edges with both ends in the segment. It is never transmitted: the decoder rebuilds it from
 // the decoded connectivity and segment map, so the construction is a format rule
 // (codec/FORMAT.md, "Canonical GFT basis"):
-//   1. L is built in double precision from the induced subgraph (mesh_graph.h), local vertex k
-//      being the k-th smallest vertex index of the segment.
+//   1. L is built in single precision from the induced subgraph (mesh_graph.h), local vertex k
+//      being the k-th smallest vertex index of the segment. Single precision halves the cost of
+//      the eigensolve, the client's main start-up cost; the basis is orthonormal to ~1e-5,
+//      far below any quantisation step the codec uses.
 //   2. Eigenpairs by Eigen's SelfAdjointEigenSolver (Householder tridiagonalisation + implicit
 //      symmetric QR), eigenvalues ascending. No -ffast-math.
 //   3. Eigenvalues closer than kRepeatedTolerance * max(1, lambda_max) form a group; a group of
 //      m > 1 vectors is replaced by a canonical basis of the same subspace: pivoted Gram-Schmidt
-//      on the columns of the group's projector, taking at each step the column of largest
-//      residual norm (lowest vertex index among equals).
+//      (in double) on the columns of the group's projector, taking at each step the column of
+//      largest residual norm (lowest vertex index among norms equal within a relative 1e-4).
 //   4. Signs: every vector's entry of largest magnitude is made positive (the lowest index among
-//      entries within a relative 1e-9 of the maximum).
+//      entries within a relative 1e-4 of the maximum).
 // Thread safety: pure functions; bases are immutable once built.
 #pragma once
 
@@ -25,11 +27,11 @@
 
 namespace mocast {
 
-inline constexpr double kRepeatedTolerance = 1e-9;
+inline constexpr double kRepeatedTolerance = 1e-5;
 
 struct SegmentBasis {
   std::vector<double> eigenvalues;  // ascending
-  Eigen::MatrixXd vectors;          // n x n, column k is the k-th eigenvector (orthonormal)
+  Eigen::MatrixXf vectors;          // n x n, column k is the k-th eigenvector (orthonormal)
   uint32_t size() const { return uint32_t(eigenvalues.size()); }
 };
 

@@ -112,11 +112,11 @@ TEST_CASE("the decoder's GFT basis is identical to the encoder's", "[codec][gft]
   const auto b = build_segment_bases(adjacency, many, 2);
   for (const SegmentBasis& basis : b) {
     REQUIRE(basis.vectors.rows() == a.vectors.rows());
-    REQUIRE(std::memcmp(basis.vectors.data(), a.vectors.data(), sizeof(double) * size_t(a.vectors.size())) == 0);
+    REQUIRE(std::memcmp(basis.vectors.data(), a.vectors.data(), sizeof(float) * size_t(a.vectors.size())) == 0);
   }
   // Orthonormal, ascending eigenvalues, first eigenvalue ~0 for a connected piece.
-  const Eigen::MatrixXd gram = a.vectors.transpose() * a.vectors;
-  REQUIRE((gram - Eigen::MatrixXd::Identity(gram.rows(), gram.cols())).cwiseAbs().maxCoeff() < 1e-9);
+  const Eigen::MatrixXd gram = a.vectors.cast<double>().transpose() * a.vectors.cast<double>();
+  REQUIRE((gram - Eigen::MatrixXd::Identity(gram.rows(), gram.cols())).cwiseAbs().maxCoeff() < 1e-4);
   for (size_t i = 1; i < a.eigenvalues.size(); ++i) REQUIRE(a.eigenvalues[i] >= a.eigenvalues[i - 1]);
 }
 
@@ -134,14 +134,14 @@ TEST_CASE("repeated eigenvalues get a canonical basis", "[gft]") {
   for (int k = 0; k < 4; ++k) {
     // The format's sign rule: the lowest index among the entries of largest magnitude
     // (within a relative 1e-9) is positive.
-    const Eigen::VectorXd v = basis.vectors.col(k);
-    const double max_abs = v.cwiseAbs().maxCoeff();
+    const Eigen::VectorXf v = basis.vectors.col(k);
+    const float max_abs = v.cwiseAbs().maxCoeff();
     Eigen::Index arg = 0;
-    while (std::abs(v(arg)) < max_abs * (1 - 1e-9)) ++arg;
+    while (std::abs(v(arg)) < max_abs * (1 - 1e-4f)) ++arg;
     REQUIRE(v(arg) > 0);
   }
-  const Eigen::MatrixXd gram = basis.vectors.transpose() * basis.vectors;
-  REQUIRE((gram - Eigen::MatrixXd::Identity(4, 4)).cwiseAbs().maxCoeff() < 1e-12);
+  const Eigen::MatrixXd gram = basis.vectors.cast<double>().transpose() * basis.vectors.cast<double>();
+  REQUIRE((gram - Eigen::MatrixXd::Identity(4, 4)).cwiseAbs().maxCoeff() < 1e-6);
 }
 
 TEST_CASE("every prefix decodes to a coarser animation or fails cleanly", "[codec][truncation]") {
