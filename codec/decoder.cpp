@@ -38,7 +38,8 @@ struct ProgressiveDecoder::State {
   std::vector<SpihtDecoder> blocks;
   std::vector<std::vector<double>> rank_weights;  // per cluster: temporal_weights
   std::vector<bool> segment_dirty;
-  std::vector<float> coded_positions;     // F * N * 3, coded numbering
+  // F * N * 3 in the output vertex numbering; allocated by the first reconstruct().
+  std::vector<float> positions;
   uint64_t next_unit = 0;
   uint32_t chunks_received = 0;
   bool ended = false;
@@ -49,6 +50,8 @@ struct ProgressiveDecoder::State {
 
   Status decode_chunk_payload(const uint8_t* payload, size_t size, bool truncated);
   void reconstruct_segment(uint32_t segment);
+  void update_positions();
+  void describe(Animation& out) const;
 };
 
 ProgressiveDecoder::ProgressiveDecoder() = default;
@@ -140,7 +143,6 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
   s->segment_dirty.assign(s->layout.segments.size(), true);
   s->first_block_of_segment.assign(s->layout.segments.size(), 0);
   for (uint32_t b = uint32_t(s->layout.blocks.size()); b-- > 0;) s->first_block_of_segment[s->layout.blocks[b].segment] = b;
-  s->coded_positions.assign(size_t(h.num_frames) * h.num_vertices * 3, 0.0f);
 
   const SectionEntry& base_chunk = s->index.sections[s->index.chunk_sections[0]];
   MOCAST_RETURN_IF_ERROR(s->decode_chunk_payload(section_data(data, base_chunk), size_t(base_chunk.length), false));
@@ -254,7 +256,7 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
   // non-zero coefficient (fine temporal levels have short bands). Then the temporal inverse,
   // which is linear, runs on positions. A block the session skips stays zero, so its frame
   // comes back as the temporal interpolation of the nearest sent ones.
-  Eigen::MatrixXd positions = Eigen::MatrixXd::Zero(n, 3 * Eigen::Index(frames.size()));
+  Eigen::MatrixXf synthesis = Eigen::MatrixXf::Zero(n, 3 * Eigen::Index(frames.size()));
   Eigen::MatrixXf spectrum(n, 3);
   std::vector<int32_t> coefficients(size_t(n) * 3);
   for (uint32_t r = 0; r < frames.size(); ++r) {
@@ -270,57 +272,66 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
         if (q != 0) band = i + 1;
       }
     }
-    if (band > 0) positions.middleCols(3 * r, 3) = (basis.leftCols(band) * spectrum.topRows(band)).cast<double>();
+    if (band > 0) synthesis.middleCols(3 * r, 3).noalias() = basis.leftCols(band) * spectrum.topRows(band);
   }
-  temporal_inverse(positions, uint32_t(frames.size()));
+  temporal_inverse(synthesis, uint32_t(frames.size()));
   for (uint32_t r = 0; r < frames.size(); ++r) {
-    float* frame = coded_positions.data() + size_t(frames[r]) * n_all * 3;
+    float* frame = positions.data() + size_t(frames[r]) * n_all * 3;
     for (uint32_t i = 0; i < n; ++i) {
-      float* p = frame + size_t(segment.vertices[i]) * 3;
-      for (int k = 0; k < 3; ++k) p[k] = float(positions(i, 3 * r + k));
+      const uint32_t v = segment.vertices[i];
+      float* p = frame + size_t(new_to_old.empty() ? v : new_to_old[v]) * 3;
+      for (int k = 0; k < 3; ++k) p[k] = synthesis(i, 3 * r + k);
     }
   }
 }
 
-void ProgressiveDecoder::reconstruct(Animation& out) {
-  State& s = *state_;
+void ProgressiveDecoder::State::update_positions() {
   const auto start = std::chrono::steady_clock::now();
-  const uint32_t n_all = s.header.num_vertices;
+  if (positions.empty()) {
+    positions.resize(size_t(header.num_frames) * header.num_vertices * 3);
+    std::fill(segment_dirty.begin(), segment_dirty.end(), true);
+  }
   std::vector<uint32_t> dirty;
-  for (uint32_t seg = 0; seg < s.layout.segments.size(); ++seg) {
-    if (s.segment_dirty[seg]) dirty.push_back(seg);
-    s.segment_dirty[seg] = false;
+  for (uint32_t seg = 0; seg < layout.segments.size(); ++seg) {
+    if (segment_dirty[seg]) dirty.push_back(seg);
+    segment_dirty[seg] = false;
   }
   // Segments write disjoint vertices of their cluster's frames: they run in parallel.
-  int threads = s.options.threads > 0 ? s.options.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  int threads = options.threads > 0 ? options.threads : int(std::max(1u, std::thread::hardware_concurrency()));
   threads = std::min<int>(threads, int(dirty.size()));
   std::atomic<size_t> next{0};
   auto work = [&] {
-    for (size_t k; (k = next.fetch_add(1)) < dirty.size();) s.reconstruct_segment(dirty[k]);
+    for (size_t k; (k = next.fetch_add(1)) < dirty.size();) reconstruct_segment(dirty[k]);
   };
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(work);
   work();
   for (auto& t : pool) t.join();
-  out.name = s.header.name;
+  times.reconstruct_s = seconds_since(start);
+}
+
+void ProgressiveDecoder::State::describe(Animation& out) const {
+  out.name = header.name;
   out.source_format = "mocast";
-  out.frame_rate = s.header.frame_rate;
-  out.num_vertices = n_all;
-  out.num_frames = s.header.num_frames;
-  out.triangles = s.output_triangles;
-  if (s.new_to_old.empty()) {
-    out.positions = s.coded_positions;
-  } else {
-    out.positions.resize(s.coded_positions.size());
-    for (uint32_t f = 0; f < out.num_frames; ++f) {
-      const float* src = s.coded_positions.data() + size_t(f) * n_all * 3;
-      float* dst = out.positions.data() + size_t(f) * n_all * 3;
-      for (uint32_t v = 0; v < n_all; ++v) {
-        std::copy(src + size_t(v) * 3, src + size_t(v) * 3 + 3, dst + size_t(s.new_to_old[v]) * 3);
-      }
-    }
-  }
-  s.times.reconstruct_s = seconds_since(start);
+  out.frame_rate = header.frame_rate;
+  out.num_vertices = header.num_vertices;
+  out.num_frames = header.num_frames;
+  out.triangles = output_triangles;
+}
+
+void ProgressiveDecoder::reconstruct(Animation& out) {
+  state_->update_positions();
+  state_->describe(out);
+  out.positions = state_->positions;
+}
+
+Animation ProgressiveDecoder::release_reconstruction() {
+  state_->update_positions();
+  Animation out;
+  state_->describe(out);
+  out.positions = std::move(state_->positions);
+  state_->positions.clear();  // the next reconstruct() rebuilds every segment
+  return out;
 }
 
 StatusOr<Animation> decode_file(const std::vector<uint8_t>& file, const DecodeLimits& limits, DecodeSummary* summary) {
@@ -336,8 +347,7 @@ StatusOr<Animation> decode_file(const std::vector<uint8_t>& file, const DecodeLi
     MOCAST_RETURN_IF_ERROR(decoder.add_chunk(file.data() + e.offset, length));
     used = e.offset + length;
   }
-  Animation out;
-  decoder.reconstruct(out);
+  Animation out = decoder.release_reconstruction();
   if (summary) {
     summary->bytes_used = used;
     summary->chunks = decoder.chunks_received();

@@ -74,6 +74,9 @@ class ProgressiveDecoder {
   // The current reconstruction: name, frame rate, triangles and positions of every frame.
   // Only segments that changed since the last call are recomputed.
   void reconstruct(Animation& out);
+  // The same, handing over the decoder's buffer instead of copying it (a later reconstruct()
+  // recomputes every segment).
+  Animation release_reconstruction();
 
   // Records the bit range [start, end) within its chunk's bit payload of every unit decoded
   // from now on (for server-side filtering; see chunk_filter.h).

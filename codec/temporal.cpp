@@ -12,16 +12,28 @@ int top_level(uint32_t count) { return count <= 1 ? 0 : int(std::bit_width(count
 // Adds (sign = +1) or subtracts (sign = -1) the prediction of rank r at spacing h from `from`:
 // the cubic (4-tap, -1/16 9/16 9/16 -1/16) interpolation where ranks r - 3h and r + 3h exist,
 // the linear one where only r - h and r + h do, else the left neighbour.
-void apply_prediction(Eigen::MatrixXd& to, const Eigen::MatrixXd& from, uint32_t r, uint32_t h, uint32_t count,
-                      double sign) {
+template <class Matrix>
+void apply_prediction(Matrix& to, const Matrix& from, uint32_t r, uint32_t h, uint32_t count,
+                      typename Matrix::Scalar sign) {
+  using Scalar = typename Matrix::Scalar;
   auto at = [&](uint32_t rank) { return from.middleCols(3 * rank, 3); };
   auto target = to.middleCols(3 * r, 3);
   if (r >= 3 * h && r + 3 * h < count) {
-    target += sign * ((9.0 / 16.0) * (at(r - h) + at(r + h)) - (1.0 / 16.0) * (at(r - 3 * h) + at(r + 3 * h)));
+    target += sign * (Scalar(9.0 / 16.0) * (at(r - h) + at(r + h)) - Scalar(1.0 / 16.0) * (at(r - 3 * h) + at(r + 3 * h)));
   } else if (r + h < count) {
-    target += sign * 0.5 * (at(r - h) + at(r + h));
+    target += sign * Scalar(0.5) * (at(r - h) + at(r + h));
   } else {
     target += sign * at(r - h);
+  }
+}
+
+template <class Matrix>
+void inverse(Matrix& m, uint32_t count) {
+  if (count <= 1) return;
+  // Coarse levels first: a rank is predicted from ranks of coarser levels, already rebuilt.
+  for (int level = top_level(count) - 1; level >= 0; --level) {
+    const uint32_t h = 1u << level;
+    for (uint32_t r = h; r < count; r += 2 * h) apply_prediction(m, m, r, h, count, typename Matrix::Scalar(1));
   }
 }
 
@@ -36,14 +48,8 @@ void temporal_forward(Eigen::MatrixXd& m, uint32_t count) {
   }
 }
 
-void temporal_inverse(Eigen::MatrixXd& m, uint32_t count) {
-  if (count <= 1) return;
-  // Coarse levels first: a rank is predicted from ranks of coarser levels, already rebuilt.
-  for (int level = top_level(count) - 1; level >= 0; --level) {
-    const uint32_t h = 1u << level;
-    for (uint32_t r = h; r < count; r += 2 * h) apply_prediction(m, m, r, h, count, +1.0);
-  }
-}
+void temporal_inverse(Eigen::MatrixXd& m, uint32_t count) { inverse(m, count); }
+void temporal_inverse(Eigen::MatrixXf& m, uint32_t count) { inverse(m, count); }
 
 std::vector<double> temporal_weights(uint32_t count) {
   std::vector<double> weights(count, 1.0);
