@@ -33,8 +33,7 @@ struct ProgressiveDecoder::State {
   std::vector<uint32_t> coded_triangles;  // coded numbering
   std::vector<uint32_t> output_triangles;
   std::vector<uint32_t> new_to_old;       // empty when the order is not restored
-  std::vector<SegmentBasis> bases;        // unique bases
-  std::vector<uint32_t> basis_of_segment;
+  SharedBases bases;
   std::vector<SpihtDecoder> blocks;
   std::vector<std::vector<double>> rank_weights;  // per cluster: temporal_weights
   std::vector<bool> segment_dirty;
@@ -125,14 +124,7 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
   // GFT bases: one per distinct vertex set (clusters often share segments), built in parallel.
   const auto basis_start = std::chrono::steady_clock::now();
   const VertexAdjacency adjacency = build_vertex_adjacency(h.num_vertices, s->coded_triangles);
-  std::map<std::vector<uint32_t>, uint32_t> unique;
-  std::vector<const std::vector<uint32_t>*> to_build;
-  for (const CodedSegment& segment : s->layout.segments) {
-    auto [it, inserted] = unique.emplace(segment.vertices, uint32_t(to_build.size()));
-    if (inserted) to_build.push_back(&segment.vertices);
-    s->basis_of_segment.push_back(it->second);
-  }
-  s->bases = build_segment_bases(adjacency, to_build, options.threads);
+  s->bases = build_shared_bases(adjacency, s->layout.segment_vertices(), options.threads);
   s->times.basis_s = seconds_since(basis_start);
 
   s->blocks.reserve(s->layout.blocks.size());
@@ -246,7 +238,7 @@ uint64_t ProgressiveDecoder::significant_coefficients() const {
 void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
   const CodedSegment& segment = layout.segments[seg];
   // Synthesis runs in single precision, like the basis (the output is float anyway).
-  const Eigen::MatrixXf& basis = bases[basis_of_segment[seg]].vectors;
+  const Eigen::MatrixXf& basis = bases.bases[bases.basis_of_segment[seg]].vectors;
   const uint32_t n = uint32_t(segment.vertices.size());
   const uint32_t n_all = header.num_vertices;
   const auto& frames = layout.cluster_frames[segment.cluster];

@@ -74,15 +74,7 @@ Status transform(const Animation& anim, const EncodeOptions& options, Transforme
   progress("basis", 0);
   const auto basis_start = Clock::now();
   const VertexAdjacency adjacency = build_vertex_adjacency(n_all, t.coded.triangles);
-  std::map<std::vector<uint32_t>, uint32_t> unique;
-  std::vector<const std::vector<uint32_t>*> to_build;
-  std::vector<uint32_t> basis_of_segment;
-  for (const CodedSegment& segment : t.layout.segments) {
-    auto [it, inserted] = unique.emplace(segment.vertices, uint32_t(to_build.size()));
-    if (inserted) to_build.push_back(&segment.vertices);
-    basis_of_segment.push_back(it->second);
-  }
-  const std::vector<SegmentBasis> bases = build_segment_bases(adjacency, to_build, options.threads);
+  const SharedBases bases = build_shared_bases(adjacency, t.layout.segment_vertices(), options.threads);
   report.basis_s = seconds_since(basis_start);
 
   // Forward GFT of every frame of every segment, G = V^T X, then the temporal transform over
@@ -98,7 +90,7 @@ Status transform(const Animation& anim, const EncodeOptions& options, Transforme
         for (int k = 0; k < 3; ++k) x(i, 3 * r + k) = p[k];
       }
     }
-    Eigen::MatrixXd g = bases[basis_of_segment[s]].vectors.cast<double>().transpose() * x;
+    Eigen::MatrixXd g = bases.bases[bases.basis_of_segment[s]].vectors.cast<double>().transpose() * x;
     temporal_forward(g, uint32_t(frames.size()));
     const auto& weights = t.rank_weights[segment.cluster];
     for (uint32_t r = 0; r < frames.size(); ++r) g.middleCols(3 * r, 3) *= weights[r];

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <map>
 #include <thread>
 
 namespace mocast {
@@ -97,6 +98,20 @@ std::vector<SegmentBasis> build_segment_bases(const VertexAdjacency& adjacency,
   work();
   for (auto& t : pool) t.join();
   return bases;
+}
+
+SharedBases build_shared_bases(const VertexAdjacency& adjacency,
+                               const std::vector<const std::vector<uint32_t>*>& segments, int threads) {
+  SharedBases shared;
+  std::map<std::vector<uint32_t>, uint32_t> unique;
+  std::vector<const std::vector<uint32_t>*> to_build;
+  for (const std::vector<uint32_t>* segment : segments) {
+    auto [it, inserted] = unique.emplace(*segment, uint32_t(to_build.size()));
+    if (inserted) to_build.push_back(segment);
+    shared.basis_of_segment.push_back(it->second);
+  }
+  shared.bases = build_segment_bases(adjacency, to_build, threads);
+  return shared;
 }
 
 }  // namespace mocast

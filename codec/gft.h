@@ -44,4 +44,13 @@ std::vector<SegmentBasis> build_segment_bases(const VertexAdjacency& adjacency,
                                               const std::vector<const std::vector<uint32_t>*>& segments,
                                               int threads = 0);
 
+// Bases for a list of segments that may repeat (clusters often share a segment): one solve per
+// distinct vertex set, basis_of_segment[i] indexing `bases` for segments[i].
+struct SharedBases {
+  std::vector<SegmentBasis> bases;
+  std::vector<uint32_t> basis_of_segment;
+};
+SharedBases build_shared_bases(const VertexAdjacency& adjacency,
+                               const std::vector<const std::vector<uint32_t>*>& segments, int threads = 0);
+
 }  // namespace mocast

@@ -22,6 +22,12 @@ std::vector<Unit> stream_units(const std::vector<int8_t>& block_top_plane) {
 
 std::vector<Unit> StreamLayout::units() const { return stream_units(block_top_plane); }
 
+std::vector<const std::vector<uint32_t>*> StreamLayout::segment_vertices() const {
+  std::vector<const std::vector<uint32_t>*> out;
+  for (const CodedSegment& segment : segments) out.push_back(&segment.vertices);
+  return out;
+}
+
 StreamLayout make_stream_layout(uint32_t num_vertices, const std::vector<uint32_t>& cluster_of_frame,
                                 const std::vector<std::vector<uint32_t>>& labels,
                                 const std::vector<MotionClass>& classes) {

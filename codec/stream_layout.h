@@ -41,6 +41,8 @@ struct StreamLayout {
   int top_plane = -1;                               // max over blocks
 
   std::vector<Unit> units() const;
+  // The vertex lists of the segments, in order (for build_shared_bases).
+  std::vector<const std::vector<uint32_t>*> segment_vertices() const;
 };
 
 // Units in stream order: planes from the highest block top plane down to 0; within a plane,
