@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <atomic>
-#include <map>
 #include <thread>
 
 #include "codec/connectivity.h"
@@ -101,7 +100,6 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
                                                " blocks");
   }
   s->layout.block_top_plane = std::move(maps.block_top_plane);
-  for (int8_t p : s->layout.block_top_plane) s->layout.top_plane = std::max<int>(s->layout.top_plane, p);
   s->units = s->layout.units();
 
   const SectionEntry& rd = *s->index.find(kSectionRdTable);

@@ -164,7 +164,7 @@ struct EmbeddedStream {
   std::vector<uint64_t> significant_after;  // coefficients significant after each unit
 };
 
-EmbeddedStream encode_embedded(const StreamLayout& layout, const Quantised& q) {
+EmbeddedStream encode_embedded(const Quantised& q) {
   EmbeddedStream e;
   e.units = stream_units(q.top_plane);
   std::vector<SpihtEncoder> encoders;
@@ -314,7 +314,7 @@ StatusOr<std::vector<RdEntry>> measure_rd(const Animation& reference, const std:
 // the rate-distortion values do not change the size).
 uint64_t stream_bits(const Animation& anim, const Transformed& t, const EncodeOptions& options, double step) {
   const Quantised q = quantise(t, step);
-  const EmbeddedStream e = encode_embedded(t.layout, q);
+  const EmbeddedStream e = encode_embedded(q);
   EncodeReport unused;
   return 8 * uint64_t(assemble(anim, options, t, q, e, chunk_cuts(e, options, q.nonzero), step, {}, unused).file.size());
 }
@@ -388,7 +388,7 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
   if (options.progress) options.progress("coding", 0);
   const double candidates_coding_s = report.coding_s;
   const Quantised q = quantise(t, step);
-  const EmbeddedStream e = encode_embedded(t.layout, q);
+  const EmbeddedStream e = encode_embedded(q);
   const std::vector<size_t> cuts = chunk_cuts(e, options, q.nonzero);
   report.coding_s = candidates_coding_s + seconds_since(coding_start);
 

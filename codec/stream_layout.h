@@ -38,7 +38,6 @@ struct StreamLayout {
   std::vector<CodedSegment> segments;               // cluster-major, then by smallest vertex
   std::vector<Block> blocks;                        // segment-major, then by frame
   std::vector<int8_t> block_top_plane;              // per block; -1 for an all-zero block
-  int top_plane = -1;                               // max over blocks
 
   std::vector<Unit> units() const;
   // The vertex lists of the segments, in order (for build_shared_bases).
