@@ -310,13 +310,24 @@ StatusOr<std::vector<RdEntry>> measure_rd(const Animation& reference, const std:
   return table;
 }
 
-// Bits of the whole file the encoder would write at `step` (every section, every chunk header;
-// the rate-distortion values do not change the size).
-uint64_t stream_bits(const Animation& anim, const Transformed& t, const EncodeOptions& options, double step) {
-  const Quantised q = quantise(t, step);
-  const EmbeddedStream e = encode_embedded(q);
+// One encoding at a step: the quantised blocks, the embedded stream, its chunk cuts and the file
+// laid out with an empty rate-distortion table (the table's values do not change the size).
+struct Coded {
+  Quantised q;
+  EmbeddedStream e;
+  std::vector<size_t> cuts;
+  Assembled draft;
+  uint64_t bits() const { return 8 * uint64_t(draft.file.size()); }
+};
+
+Coded code_at(const Animation& anim, const Transformed& t, const EncodeOptions& options, double step) {
+  Coded coded;
+  coded.q = quantise(t, step);
+  coded.e = encode_embedded(coded.q);
+  coded.cuts = chunk_cuts(coded.e, options, coded.q.nonzero);
   EncodeReport unused;
-  return 8 * uint64_t(assemble(anim, options, t, q, e, chunk_cuts(e, options, q.nonzero), step, {}, unused).file.size());
+  coded.draft = assemble(anim, options, t, coded.q, coded.e, coded.cuts, step, {}, unused);
+  return coded;
 }
 
 // The quantisation step: given, from a target KG error (the complete stream's error grows with
@@ -337,7 +348,7 @@ double choose_step(const Transformed& t, const EncodeOptions& options, double di
     double lo = diagonal * 1e-7, hi = diagonal * 0.5;
     for (int i = 0; i < 24 && hi / lo > 1.02; ++i) {
       const double mid = std::sqrt(lo * hi);
-      (double(stream_bits(anim, t, options, mid)) > budget_bits ? lo : hi) = mid;
+      (double(code_at(anim, t, options, mid).bits()) > budget_bits ? lo : hi) = mid;
     }
     return hi;
   }
@@ -364,7 +375,7 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
   // quality wins.
   Transformed t;
   double step = 0;
-  uint64_t best_bits = 0;
+  Coded coded;
   std::vector<int> candidates = {options.analysis.clusters};
   for (size_t c = 0; c < candidates.size(); ++c) {
     EncodeOptions candidate_options = options;
@@ -372,29 +383,25 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
     Transformed candidate;
     EncodeReport candidate_report;
     MOCAST_RETURN_IF_ERROR(transform(anim, candidate_options, candidate, candidate_report));
+    if (options.progress) options.progress("coding", 0);
     const auto coding_start = Clock::now();
     const double candidate_step = choose_step(candidate, options, diagonal, anim);
-    const uint64_t bits = stream_bits(anim, candidate, options, candidate_step);
+    Coded candidate_coded = code_at(anim, candidate, options, candidate_step);
     candidate_report.coding_s = seconds_since(coding_start);
-    if (c == 0 || bits < best_bits) {
+    if (c == 0 || candidate_coded.bits() < coded.bits()) {
       report = candidate_report;
-      best_bits = bits;
       t = std::move(candidate);
       step = candidate_step;
+      coded = std::move(candidate_coded);
     }
     if (options.analysis.clusters == 0 && c == 0 && t.analysis.chosen_clusters != 1) candidates.push_back(1);
   }
-  const auto coding_start = Clock::now();
-  if (options.progress) options.progress("coding", 0);
-  const double candidates_coding_s = report.coding_s;
-  const Quantised q = quantise(t, step);
-  const EmbeddedStream e = encode_embedded(q);
-  const std::vector<size_t> cuts = chunk_cuts(e, options, q.nonzero);
-  report.coding_s = candidates_coding_s + seconds_since(coding_start);
+  const Quantised& q = coded.q;
+  const EmbeddedStream& e = coded.e;
+  const std::vector<size_t>& cuts = coded.cuts;
 
   const auto rd_start = Clock::now();
-  Assembled draft = assemble(anim, options, t, q, e, cuts, step, {}, report);
-  MOCAST_ASSIGN_OR_RETURN(std::vector<RdEntry> rd, measure_rd(options.store_vertex_order ? anim : t.coded, draft.file, e, cuts, q.nonzero, options));
+  MOCAST_ASSIGN_OR_RETURN(std::vector<RdEntry> rd, measure_rd(options.store_vertex_order ? anim : t.coded, coded.draft.file, e, cuts, q.nonzero, options));
   Assembled final_file = assemble(anim, options, t, q, e, cuts, step, rd, report);
   report.rd_s = seconds_since(rd_start);
 
