@@ -62,25 +62,48 @@ StatusOr<uint64_t> ProgressiveDecoder::base_packet_size(const uint8_t* data, siz
   return index.base_end;
 }
 
+StatusOr<StreamDescription> describe_stream(const uint8_t* data, size_t size) {
+  StreamDescription d;
+  MOCAST_ASSIGN_OR_RETURN(d.index, read_container_index(data, size));
+  if (size < d.index.base_end) {
+    return make_error(ErrorCode::kTruncated, "base packet incomplete: " + std::to_string(size) + " of " +
+                                                 std::to_string(d.index.base_end) + " bytes");
+  }
+  for (const SectionEntry& e : d.index.sections) {
+    if (e.offset + e.length <= d.index.base_end) MOCAST_RETURN_IF_ERROR(check_section(data, size, e));
+  }
+  const SectionEntry& meta = *d.index.find(kSectionMeta);
+  MOCAST_ASSIGN_OR_RETURN(d.header, read_meta(section_data(data, meta), size_t(meta.length)));
+  const StreamHeader& h = d.header;
+  if (h.chunk_count != d.index.chunk_sections.size()) {
+    return make_error(ErrorCode::kCorrupt, "META declares " + std::to_string(h.chunk_count) + " chunks, index has " +
+                                               std::to_string(d.index.chunk_sections.size()));
+  }
+  const SectionEntry& maps_entry = *d.index.find(kSectionMaps);
+  MOCAST_ASSIGN_OR_RETURN(StreamMaps maps, read_maps(section_data(data, maps_entry), size_t(maps_entry.length), h));
+  d.layout = make_stream_layout(h.num_vertices, maps.cluster_of_frame, maps.labels, maps.classes);
+  if (maps.block_top_plane.size() != d.layout.blocks.size()) {
+    return make_error(ErrorCode::kCorrupt, "MAPS has " + std::to_string(maps.block_top_plane.size()) +
+                                               " block planes for " + std::to_string(d.layout.blocks.size()) +
+                                               " blocks");
+  }
+  d.layout.block_top_plane = std::move(maps.block_top_plane);
+  const SectionEntry& rd = *d.index.find(kSectionRdTable);
+  MOCAST_ASSIGN_OR_RETURN(d.rd_table, read_rd_table(section_data(data, rd), size_t(rd.length), h.chunk_count));
+  return d;
+}
+
 Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   auto s = std::make_unique<State>();
   s->options = options;
-  MOCAST_ASSIGN_OR_RETURN(s->index, read_container_index(data, size));
-  if (size < s->index.base_end) {
-    return make_error(ErrorCode::kTruncated, "base packet incomplete: " + std::to_string(size) + " of " +
-                                                 std::to_string(s->index.base_end) + " bytes");
-  }
-  for (const SectionEntry& e : s->index.sections) {
-    if (e.offset + e.length <= s->index.base_end) MOCAST_RETURN_IF_ERROR(check_section(data, size, e));
-  }
-  const SectionEntry& meta = *s->index.find(kSectionMeta);
-  MOCAST_ASSIGN_OR_RETURN(s->header, read_meta(section_data(data, meta), size_t(meta.length)));
+  MOCAST_ASSIGN_OR_RETURN(StreamDescription description, describe_stream(data, size));
+  s->index = std::move(description.index);
+  s->header = std::move(description.header);
+  s->layout = std::move(description.layout);
+  s->rd_table = std::move(description.rd_table);
+  s->units = s->layout.units();
   const StreamHeader& h = s->header;
-  if (h.chunk_count != s->index.chunk_sections.size()) {
-    return make_error(ErrorCode::kCorrupt, "META declares " + std::to_string(h.chunk_count) + " chunks, index has " +
-                                               std::to_string(s->index.chunk_sections.size()));
-  }
 
   const SectionEntry& conn = *s->index.find(kSectionConnectivity);
   MOCAST_ASSIGN_OR_RETURN(DecodedConnectivity decoded,
@@ -90,20 +113,6 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
     return make_error(ErrorCode::kCorrupt, "CONN does not match the vertex and triangle counts of META");
   }
   s->coded_triangles = std::move(decoded.triangles);
-
-  const SectionEntry& maps_entry = *s->index.find(kSectionMaps);
-  MOCAST_ASSIGN_OR_RETURN(StreamMaps maps, read_maps(section_data(data, maps_entry), size_t(maps_entry.length), h));
-  s->layout = make_stream_layout(h.num_vertices, maps.cluster_of_frame, maps.labels, maps.classes);
-  if (maps.block_top_plane.size() != s->layout.blocks.size()) {
-    return make_error(ErrorCode::kCorrupt, "MAPS has " + std::to_string(maps.block_top_plane.size()) +
-                                               " block planes for " + std::to_string(s->layout.blocks.size()) +
-                                               " blocks");
-  }
-  s->layout.block_top_plane = std::move(maps.block_top_plane);
-  s->units = s->layout.units();
-
-  const SectionEntry& rd = *s->index.find(kSectionRdTable);
-  MOCAST_ASSIGN_OR_RETURN(s->rd_table, read_rd_table(section_data(data, rd), size_t(rd.length), h.chunk_count));
 
   if (h.has_vertex_order && options.restore_vertex_order) {
     const SectionEntry* order = s->index.find(kSectionVertexOrder);

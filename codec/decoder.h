@@ -37,6 +37,17 @@ struct DecoderTimes {
   double reconstruct_s = 0;  // inverse GFT, last reconstruct() call
 };
 
+// What the base packet says, without decoding connectivity or rebuilding bases: enough to
+// describe a file. Makes the same checks as ProgressiveDecoder::open() on the sections it reads
+// (index, base CRCs, META, MAPS, RDTB).
+struct StreamDescription {
+  ContainerIndex index;
+  StreamHeader header;
+  StreamLayout layout;  // with the block top planes
+  std::vector<RdEntry> rd_table;
+};
+StatusOr<StreamDescription> describe_stream(const uint8_t* data, size_t size);
+
 class ProgressiveDecoder {
  public:
   ProgressiveDecoder();

@@ -21,11 +21,12 @@ struct InfoOptions {
 int run_info_encoded(const InfoOptions& opts) {
   auto file = read_file_bytes(opts.input);
   if (!file.ok()) return report_error("info", file.status());
-  ProgressiveDecoder decoder;
-  if (Status s = decoder.open(file->data(), file->size()); !s.ok()) return report_error("info", s.with_context(opts.input));
-  const StreamHeader& h = decoder.header();
-  const ContainerIndex& index = decoder.index();
-  const auto& rd = decoder.rd_table();
+  // Only the base packet's description: the GFT bases are not needed to print it.
+  StatusOr<StreamDescription> description = describe_stream(file->data(), file->size());
+  if (!description.ok()) return report_error("info", description.status().with_context(opts.input));
+  const StreamHeader& h = description->header;
+  const ContainerIndex& index = description->index;
+  const auto& rd = description->rd_table;
   if (opts.json) {
     nlohmann::json j;
     j["input"] = opts.input;
@@ -37,7 +38,7 @@ int run_info_encoded(const InfoOptions& opts) {
     j["triangles"] = h.num_triangles;
     j["frame_rate"] = h.frame_rate;
     j["clusters"] = h.clusters;
-    j["segments"] = decoder.layout().segments.size();
+    j["segments"] = description->layout.segments.size();
     j["step"] = h.step;
     j["bytes"] = file->size();
     j["base_bytes"] = index.base_end;
@@ -58,7 +59,7 @@ int run_info_encoded(const InfoOptions& opts) {
               index.major, index.minor, h.name.c_str(), h.num_vertices, h.num_frames, h.num_triangles,
               double(h.frame_rate));
   std::printf("%u clusters, %zu segments, step %.4g, %zu bytes (%.4f bpvf), base packet %llu bytes\n", h.clusters,
-              decoder.layout().segments.size(), h.step, file->size(),
+              description->layout.segments.size(), h.step, file->size(),
               bits_per_vertex_frame(file->size(), h.num_vertices, h.num_frames),
               static_cast<unsigned long long>(index.base_end));
   std::printf("sections:\n");
