@@ -234,14 +234,6 @@ void ProgressiveDecoder::record_unit_bits(std::vector<std::pair<uint64_t, uint64
   state_->unit_bits = ranges;
 }
 
-uint64_t ProgressiveDecoder::significant_coefficients() const {
-  uint64_t total = 0;
-  if (state_) {
-    for (const SpihtDecoder& d : state_->blocks) total += d.significant_count();
-  }
-  return total;
-}
-
 void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
   const CodedSegment& segment = layout.segments[seg];
   // Synthesis runs in single precision, like the basis (the output is float anyway).

@@ -77,8 +77,6 @@ class ProgressiveDecoder {
   const ContainerIndex& index() const;
   const std::vector<RdEntry>& rd_table() const;
   const DecoderTimes& times() const;
-  // The coefficients found significant so far, over all blocks.
-  uint64_t significant_coefficients() const;
 
   // Triangles in the output vertex numbering (original order when restored).
   const std::vector<uint32_t>& triangles() const;
