@@ -118,6 +118,12 @@ struct Quantised {
   uint64_t nonzero = 0;
 };
 
+// Quantisation rounds magnitudes with this offset instead of 0.5: a dead zone a little wider
+// than the step. Most coefficients are near zero, and turning the ones just above half a step
+// into zeros saves more bits than the error it adds costs (at the same KG 0.5 %: cow -3 %,
+// dance -4 % of the rate; 0.4 beat 0.35 and 0.25).
+constexpr double kRoundingOffset = 0.4;
+
 // Quantises every coefficient with `step`. The error of the complete stream is measured in
 // the frame domain: the GFT is orthonormal, so undoing the weights and the temporal transform
 // of the coefficient error gives the position error exactly, without decoding.
@@ -140,7 +146,8 @@ Quantised quantise(const Transformed& t, double step) {
         bool nonzero = false;
         for (int k = 0; k < 3; ++k) {
           const double value = g(i, 3 * r + k) / step;
-          const double rounded = std::clamp(std::nearbyint(value), -1073741823.0, 1073741823.0);
+          const double rounded = std::clamp(std::copysign(std::floor(std::abs(value) + kRoundingOffset), value),
+                                            -1073741823.0, 1073741823.0);
           out[size_t(i) * 3 + size_t(k)] = int32_t(rounded);
           nonzero |= rounded != 0;
           residual(i, 3 * r + k) = (value - rounded) * step / weights[r];

@@ -1,13 +1,14 @@
-// Temporal decorrelation inside a cluster: an interpolating (prediction-only) dyadic wavelet
-// over the ranks 0..count-1 of the cluster's frames (codec/FORMAT.md, "Temporal transform").
+// Temporal decorrelation inside a cluster: a dyadic lifting wavelet over the ranks
+// 0..count-1 of the cluster's frames (codec/FORMAT.md, "Temporal transform").
 //
-// Rank 0 is kept as is; a rank r > 0 at level l = (trailing zeros of r) holds the residual of
-// its frame against the prediction from ranks r - 2^l and r + 2^l (their mean; the left one
-// alone past the end). The transform is open-loop: the encoder predicts from the original
-// values, the decoder from what it has. Its useful property for streaming: the coefficients
-// of the ranks that are multiples of 2^j alone reconstruct exactly the frames at those ranks,
-// so a session that skips frames just omits the finer levels, and the frames in between come
-// back as the temporal interpolation of their neighbours.
+// Each level (spacing h = 1, 2, 4, ...) splits the ranks that are multiples of h into odd ones
+// (r = h mod 2h) and even ones (multiples of 2h): an odd rank becomes its residual against the
+// cubic interpolation of the even ranks beside it (predict), then each even rank adds a quarter
+// of the two residuals beside it (update), so the even ranks carry a low-pass of the frames to
+// the next level. Rank 0 ends up holding the coarsest low-pass. Useful for streaming: the
+// coefficients of the ranks that are multiples of 2^j alone give a smoothed animation sampled
+// at those ranks, so a session that skips frames just omits the finer levels, and the frames in
+// between come back as the interpolation of their neighbours.
 //
 // Columns [3r, 3r + 3) of a matrix are rank r (x, y, z).
 #pragma once
