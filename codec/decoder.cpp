@@ -34,6 +34,8 @@ struct ProgressiveDecoder::State {
   std::vector<uint32_t> new_to_old;       // empty when the order is not restored
   SharedBases bases;
   std::vector<SpihtDecoder> blocks;
+  std::vector<uint32_t> lane_of_block;
+  std::vector<ContextProbabilities> lane_models;  // per lane: carried from chunk to chunk
   std::vector<std::vector<double>> rank_weights;  // per cluster: temporal_weights
   std::vector<bool> segment_dirty;
   // F * N * 3 in the output vertex numbering; allocated by the first reconstruct().
@@ -42,7 +44,6 @@ struct ProgressiveDecoder::State {
   uint32_t chunks_received = 0;
   bool ended = false;
   DecoderTimes times;
-  std::vector<std::pair<uint64_t, uint64_t>>* unit_bits = nullptr;
 
   std::vector<uint32_t> first_block_of_segment;
 
@@ -138,6 +139,8 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
   for (const Block& block : s->layout.blocks) {
     s->blocks.emplace_back(uint32_t(s->layout.segments[block.segment].vertices.size()), 3);
   }
+  for (const Block& block : s->layout.blocks) s->lane_of_block.push_back(lane_of_block(s->layout, block));
+  s->lane_models.assign(kLaneCount, ContextProbabilities(kSpihtContextCount, RangeEncoder::kProbInit));
   for (const auto& frames : s->layout.cluster_frames) s->rank_weights.push_back(temporal_weights(uint32_t(frames.size())));
   s->segment_dirty.assign(s->layout.segments.size(), true);
   s->first_block_of_segment.assign(s->layout.segments.size(), 0);
@@ -170,25 +173,50 @@ Status ProgressiveDecoder::State::decode_chunk_payload(const uint8_t* payload, s
                                                std::to_string(chunk.k2) + " but the decoder was opened for k1=" +
                                                std::to_string(options.skip.k1) + " k2=" + std::to_string(options.skip.k2));
   }
-  BitReader bits(payload + chunk.bits_offset, size - chunk.bits_offset);
-  RawBitSource source{&bits};
+  // Lanes in order; each decodes its units of the chunk with the context model it left at the
+  // end of the previous chunk. A truncated chunk has whole lanes, then one cut short, then none.
   const uint64_t end = chunk.first_unit + chunk.unit_count;
-  for (uint64_t u = chunk.first_unit; u < end; ++u) {
-    const Unit& unit = units[size_t(u)];
-    if (filtered && !is_block_sent(layout, layout.blocks[unit.block], options.skip)) continue;
-    const uint64_t bit_start = bits.position();
-    const bool complete = blocks[unit.block].decode_plane(unit.plane, source);
-    segment_dirty[layout.blocks[unit.block].segment] = true;
-    if (unit_bits) unit_bits->push_back({bit_start, bits.position()});
-    if (!complete) {
-      // The bits ran out inside a unit: a truncated transfer decodes as far as it went; a
-      // full-length chunk that does so is malformed.
-      next_unit = u;
-      ended = true;
-      times.spiht_s += seconds_since(start);
-      if (truncated) return {};
-      return make_error(ErrorCode::kCorrupt, "chunk ends inside unit " + std::to_string(u));
+  size_t offset = chunk.data_offset;
+  for (uint32_t lane = 0; lane < kLaneCount; ++lane) {
+    const uint64_t length = chunk.lane_bytes[lane];
+    const size_t available = offset < size ? size_t(std::min<uint64_t>(length, size - offset)) : 0;
+    if (!truncated && available < length) {
+      return make_error(ErrorCode::kCorrupt, "chunk lane " + std::to_string(lane) + " runs past the chunk's end");
     }
+    const bool sent = !filtered || is_lane_sent(lane, options.skip);
+    if (!sent && length > 0) {
+      return make_error(ErrorCode::kCorrupt, "filtered chunk carries lane " + std::to_string(lane) +
+                                                 ", which its k1/k2 do not receive");
+    }
+    bool has_units = false;
+    if (sent) {
+      RangeDecoder source(payload + offset, available, std::move(lane_models[lane]));
+      for (uint64_t u = chunk.first_unit; u < end; ++u) {
+        const Unit& unit = units[size_t(u)];
+        if (lane_of_block[unit.block] != lane) continue;
+        has_units = true;
+        const bool complete = blocks[unit.block].decode_plane(unit.plane, source);
+        segment_dirty[layout.blocks[unit.block].segment] = true;
+        if (!complete) {
+          // The bytes ran out inside a unit: a truncated transfer decodes as far as it went
+          // and the stream ends; a whole lane that does so is malformed.
+          lane_models[lane] = source.take_probabilities();
+          next_unit = u;
+          ended = true;
+          times.spiht_s += seconds_since(start);
+          if (truncated && available < length) return {};
+          return make_error(ErrorCode::kCorrupt, "chunk lane " + std::to_string(lane) + " ends inside unit " + std::to_string(u));
+        }
+      }
+      lane_models[lane] = source.take_probabilities();
+    }
+    if (length > 0 && !has_units) {
+      return make_error(ErrorCode::kCorrupt, "chunk lane " + std::to_string(lane) + " has bytes but no units");
+    }
+    offset += size_t(std::min<uint64_t>(length, size - std::min(size, offset)));
+  }
+  if (!truncated && offset != size) {
+    return make_error(ErrorCode::kCorrupt, "chunk has " + std::to_string(size - offset) + " bytes after its lanes");
   }
   next_unit = end;
   times.spiht_s += seconds_since(start);
@@ -230,9 +258,6 @@ const ContainerIndex& ProgressiveDecoder::index() const { return state_->index; 
 const std::vector<RdEntry>& ProgressiveDecoder::rd_table() const { return state_->rd_table; }
 const DecoderTimes& ProgressiveDecoder::times() const { return state_->times; }
 const std::vector<uint32_t>& ProgressiveDecoder::triangles() const { return state_->output_triangles; }
-void ProgressiveDecoder::record_unit_bits(std::vector<std::pair<uint64_t, uint64_t>>* ranges) {
-  state_->unit_bits = ranges;
-}
 
 void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
   const CodedSegment& segment = layout.segments[seg];

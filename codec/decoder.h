@@ -87,10 +87,6 @@ class ProgressiveDecoder {
   // recomputes every segment).
   Animation release_reconstruction();
 
-  // Records the bit range [start, end) within its chunk's bit payload of every unit decoded
-  // from now on (for server-side filtering; see chunk_filter.h).
-  void record_unit_bits(std::vector<std::pair<uint64_t, uint64_t>>* ranges);
-
  private:
   struct State;
   std::unique_ptr<State> state_;

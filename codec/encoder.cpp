@@ -163,22 +163,16 @@ Quantised quantise(const Transformed& t, double step) {
   return q;
 }
 
-// Bit offset of every unit's start in one continuous SPIHT bit stream (plus the end).
+// The units of the embedded stream in order, and how many coefficients are significant after
+// each (the chunk cuts follow those counts).
 struct EmbeddedStream {
   std::vector<Unit> units;
-  std::vector<uint8_t> bits;
-  std::vector<uint64_t> unit_start;  // units.size() + 1 entries
-  std::vector<uint64_t> significant_after;  // coefficients significant after each unit
+  std::vector<uint64_t> significant_after;
 };
 
-EmbeddedStream encode_embedded(const Quantised& q) {
+EmbeddedStream plan_units(const Quantised& q) {
   EmbeddedStream e;
   e.units = stream_units(q.top_plane);
-  std::vector<SpihtEncoder> encoders;
-  encoders.reserve(q.blocks.size());
-  for (uint32_t b = 0; b < q.blocks.size(); ++b) {
-    encoders.emplace_back(q.blocks[b].data(), uint32_t(q.blocks[b].size() / 3), 3);
-  }
   // Per block and plane: how many coefficients become significant there.
   std::vector<std::map<int, uint32_t>> newly(q.blocks.size());
   for (uint32_t b = 0; b < q.blocks.size(); ++b) {
@@ -188,33 +182,68 @@ EmbeddedStream encode_embedded(const Quantised& q) {
       if (m > 0) ++newly[b][int(std::bit_width(uint32_t(m))) - 1];
     }
   }
-  BitWriter writer;
-  RawBitSink sink{&writer};
   uint64_t significant = 0;
   for (const Unit& unit : e.units) {
-    e.unit_start.push_back(writer.bit_count());
-    encoders[unit.block].encode_plane(unit.plane, sink);
     const auto it = newly[unit.block].find(unit.plane);
     if (it != newly[unit.block].end()) significant += it->second;
     e.significant_after.push_back(significant);
   }
-  e.unit_start.push_back(writer.bit_count());
-  e.bits = writer.finish();
   return e;
 }
 
-// Copies bits [begin, end) of `src` into a fresh byte-aligned buffer.
-void append_bits(const std::vector<uint8_t>& src, uint64_t begin, uint64_t end, BitWriter& out) {
-  for (uint64_t i = begin; i < end; ++i) out.put_bit((src[i >> 3] >> (7 - (i & 7))) & 1u);
-}
+// The SPIHT coder state of every block and the context model of every lane, carried from one
+// chunk to the next exactly as the decoder carries its own.
+class LaneCoder {
+ public:
+  LaneCoder(const Quantised& q, const StreamLayout& layout) : models_(kLaneCount, ContextProbabilities(kSpihtContextCount, RangeEncoder::kProbInit)) {
+    encoders_.reserve(q.blocks.size());
+    for (uint32_t b = 0; b < q.blocks.size(); ++b) {
+      encoders_.emplace_back(q.blocks[b].data(), uint32_t(q.blocks[b].size() / 3), 3);
+      lane_of_block_.push_back(lane_of_block(layout, layout.blocks[b]));
+    }
+  }
 
-// Unit index at which each chunk ends (exclusive).
-std::vector<size_t> chunk_cuts(const EmbeddedStream& e, const EncodeOptions& options, uint64_t nonzero) {
+  // Range-codes units [begin, end) lane by lane; each lane is flushed on its own. With
+  // `unit_bytes`, also records the coder's size growth per unit (an estimate of its cost).
+  std::vector<std::vector<uint8_t>> code(const std::vector<Unit>& units, size_t begin, size_t end,
+                                         std::vector<double>* unit_bytes = nullptr) {
+    std::vector<std::vector<uint8_t>> lanes(kLaneCount);
+    for (uint32_t lane = 0; lane < kLaneCount; ++lane) {
+      RangeEncoder rc(std::move(models_[lane]));
+      bool any = false;
+      for (size_t u = begin; u < end; ++u) {
+        if (lane_of_block_[units[u].block] != lane) continue;
+        const size_t before = rc.size_estimate();
+        encoders_[units[u].block].encode_plane(units[u].plane, rc);
+        if (unit_bytes) (*unit_bytes)[u] = double(rc.size_estimate() - before);
+        any = true;
+      }
+      if (any) lanes[lane] = rc.finish();
+      models_[lane] = rc.take_probabilities();
+    }
+    return lanes;
+  }
+
+ private:
+  std::vector<SpihtEncoder> encoders_;
+  std::vector<uint32_t> lane_of_block_;
+  std::vector<ContextProbabilities> models_;
+};
+
+// Unit index at which each chunk ends (exclusive). Cuts by size need each unit's cost, which
+// only coding tells: one trial coding of the whole stream as a single chunk measures it.
+std::vector<size_t> chunk_cuts(const Quantised& q, const StreamLayout& layout, const EmbeddedStream& e,
+                               const EncodeOptions& options) {
   std::vector<size_t> cuts;
   const size_t count = e.units.size();
   if (count == 0) return {0};
+  std::vector<double> unit_bytes;
+  if (options.chunk_bytes > 0) {
+    unit_bytes.resize(count);
+    LaneCoder(q, layout).code(e.units, 0, count, &unit_bytes);
+  }
   auto unit_reaching = [&](size_t from, double fraction) {
-    const double goal = fraction * double(nonzero);
+    const double goal = fraction * double(q.nonzero);
     size_t u = from;
     while (u < count && double(e.significant_after[u]) < goal) ++u;
     return std::min(count, u + 1);
@@ -226,18 +255,35 @@ std::vector<size_t> chunk_cuts(const EmbeddedStream& e, const EncodeOptions& opt
     size_t next;
     if (options.chunk_bytes > 0) {
       next = end;
-      while (next < count && e.unit_start[next + 1] - e.unit_start[end] < options.chunk_bytes * 8) ++next;
+      double bytes = 0;
+      while (next < count && (bytes += unit_bytes[next]) < double(options.chunk_bytes)) ++next;
       next = std::min(count, next + 1);
     } else {
       fraction += options.chunk_fraction;
       next = fraction >= 1.0 - 1e-9 ? count : unit_reaching(end, fraction);
     }
     // Once every coefficient is significant the rest is refinement: one last chunk.
-    if (options.chunk_bytes == 0 && e.significant_after[next - 1] >= nonzero) next = count;
+    if (options.chunk_bytes == 0 && e.significant_after[next - 1] >= q.nonzero) next = count;
     cuts.push_back(next);
     end = next;
   }
   return cuts;
+}
+
+// The CHNK payloads: each chunk's units coded lane by lane.
+std::vector<std::vector<uint8_t>> encode_chunks(const Quantised& q, const StreamLayout& layout, const EmbeddedStream& e,
+                                                const std::vector<size_t>& cuts) {
+  LaneCoder coder(q, layout);
+  std::vector<std::vector<uint8_t>> chunks;
+  size_t begin = 0;
+  for (size_t end : cuts) {
+    ChunkHeader header;
+    header.first_unit = begin;
+    header.unit_count = end - begin;
+    chunks.push_back(write_chunk(header, coder.code(e.units, begin, end)));
+    begin = end;
+  }
+  return chunks;
 }
 
 struct Assembled {
@@ -246,8 +292,8 @@ struct Assembled {
 };
 
 Assembled assemble(const Animation& anim, const EncodeOptions& options, const Transformed& t, const Quantised& q,
-                   const EmbeddedStream& e, const std::vector<size_t>& cuts, double step,
-                   const std::vector<RdEntry>& rd, EncodeReport& report) {
+                   const std::vector<std::vector<uint8_t>>& chunks, double step, const std::vector<RdEntry>& rd,
+                   EncodeReport& report) {
   StreamHeader header;
   header.name = anim.name;
   header.frame_rate = anim.frame_rate;
@@ -255,7 +301,7 @@ Assembled assemble(const Animation& anim, const EncodeOptions& options, const Tr
   header.num_frames = anim.num_frames;
   header.num_triangles = uint32_t(anim.num_triangles());
   header.step = step;
-  header.chunk_count = uint32_t(cuts.size());
+  header.chunk_count = uint32_t(chunks.size());
   header.has_vertex_order = options.store_vertex_order;
   header.alpha = float(options.analysis.alpha);
   header.clusters = uint32_t(t.layout.cluster_frames.size());
@@ -269,17 +315,9 @@ Assembled assemble(const Animation& anim, const EncodeOptions& options, const Tr
   sections.emplace_back(kSectionMaps, write_maps(maps));
   if (options.store_vertex_order) sections.emplace_back(kSectionVertexOrder, write_vertex_order(t.new_to_old));
   std::vector<RdEntry> table = rd;
-  table.resize(cuts.size());
+  table.resize(chunks.size());
   sections.emplace_back(kSectionRdTable, write_rd_table(table));
-  size_t begin = 0;
-  for (size_t end : cuts) {
-    BitWriter bits;
-    append_bits(e.bits, e.unit_start[begin], e.unit_start[end], bits);
-    std::vector<uint8_t> payload = bits.finish();
-    write_chunk_header(payload, ChunkHeader{begin, end - begin, 0});
-    sections.emplace_back(kSectionChunk, std::move(payload));
-    begin = end;
-  }
+  for (const auto& chunk : chunks) sections.emplace_back(kSectionChunk, chunk);
   report.connectivity_bytes = t.connectivity.size();
   report.maps_bytes = sections[2].second.size();
   report.vertex_order_bytes = options.store_vertex_order ? sections[3].second.size() : 0;
@@ -323,6 +361,7 @@ struct Coded {
   Quantised q;
   EmbeddedStream e;
   std::vector<size_t> cuts;
+  std::vector<std::vector<uint8_t>> chunks;
   Assembled draft;
   uint64_t bits() const { return 8 * uint64_t(draft.file.size()); }
 };
@@ -330,10 +369,11 @@ struct Coded {
 Coded code_at(const Animation& anim, const Transformed& t, const EncodeOptions& options, double step) {
   Coded coded;
   coded.q = quantise(t, step);
-  coded.e = encode_embedded(coded.q);
-  coded.cuts = chunk_cuts(coded.e, options, coded.q.nonzero);
+  coded.e = plan_units(coded.q);
+  coded.cuts = chunk_cuts(coded.q, t.layout, coded.e, options);
+  coded.chunks = encode_chunks(coded.q, t.layout, coded.e, coded.cuts);
   EncodeReport unused;
-  coded.draft = assemble(anim, options, t, coded.q, coded.e, coded.cuts, step, {}, unused);
+  coded.draft = assemble(anim, options, t, coded.q, coded.chunks, step, {}, unused);
   return coded;
 }
 
@@ -409,7 +449,7 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
 
   const auto rd_start = Clock::now();
   MOCAST_ASSIGN_OR_RETURN(std::vector<RdEntry> rd, measure_rd(options.store_vertex_order ? anim : t.coded, coded.draft.file, e, cuts, q.nonzero, options));
-  Assembled final_file = assemble(anim, options, t, q, e, cuts, step, rd, report);
+  Assembled final_file = assemble(anim, options, t, q, coded.chunks, step, rd, report);
   report.rd_s = seconds_since(rd_start);
 
   report.bytes = final_file.file.size();

@@ -64,6 +64,7 @@ constexpr int kRefine = kSign + 4;                       // + (first refinement 
 constexpr int kCount = kRefine + 2;
 }  // namespace spiht_context
 constexpr int kSpihtContextCount = spiht_context::kCount;
+static_assert(kSpihtContextCount == 158, "the context count is part of the format (codec/FORMAT.md, SPIHT)");
 
 // Raw-bit adapters over BitWriter / BitReader (the context is ignored).
 struct RawBitSink {

@@ -172,8 +172,8 @@ StatusOr<std::vector<RdEntry>> read_rd_table(const uint8_t* data, size_t size, u
   return table;
 }
 
-void write_chunk_header(std::vector<uint8_t>& out, const ChunkHeader& header) {
-  ByteWriter w;
+namespace {
+void write_header_and_lane_table(ByteWriter& w, const ChunkHeader& header) {
   w.varint(header.first_unit);
   w.varint(header.unit_count);
   w.u8(header.flags);
@@ -181,7 +181,23 @@ void write_chunk_header(std::vector<uint8_t>& out, const ChunkHeader& header) {
     w.varint(header.k1);
     w.varint(header.k2);
   }
-  out.insert(out.begin(), w.data().begin(), w.data().end());
+  for (uint64_t length : header.lane_bytes) w.varint(length);
+}
+}  // namespace
+
+uint64_t chunk_header_bytes(const ChunkHeader& header) {
+  ByteWriter w;
+  write_header_and_lane_table(w, header);
+  return w.data().size();
+}
+
+std::vector<uint8_t> write_chunk(ChunkHeader header, const std::vector<std::vector<uint8_t>>& lanes) {
+  for (uint32_t lane = 0; lane < kLaneCount; ++lane) header.lane_bytes[lane] = lanes[lane].size();
+  ByteWriter w;
+  write_header_and_lane_table(w, header);
+  std::vector<uint8_t> out = std::move(w.data());
+  for (const auto& lane : lanes) out.insert(out.end(), lane.begin(), lane.end());
+  return out;
 }
 
 StatusOr<ChunkHeader> read_chunk_header(const uint8_t* data, size_t size, uint64_t total_units) {
@@ -198,7 +214,9 @@ StatusOr<ChunkHeader> read_chunk_header(const uint8_t* data, size_t size, uint64
     MOCAST_RETURN_IF_ERROR(r.varint_max(k, 1u << 16, "CHNK k2"));
     h.k2 = uint32_t(k);
   }
-  h.bits_offset = r.position();
+  // A lane cannot be longer than a section can be (container.h bounds those far lower).
+  for (uint64_t& length : h.lane_bytes) MOCAST_RETURN_IF_ERROR(r.varint_max(length, uint64_t(1) << 40, "CHNK lane length"));
+  h.data_offset = r.position();
   return h;
 }
 

@@ -3,11 +3,13 @@
 // symmetric (codec/FORMAT.md gives the byte layout). Readers are safe on untrusted bytes.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
 
 #include "codec/analysis.h"
+#include "codec/stream_layout.h"
 #include "common/status.h"
 
 namespace mocast {
@@ -47,18 +49,26 @@ struct RdEntry {
 std::vector<uint8_t> write_rd_table(const std::vector<RdEntry>& table);
 StatusOr<std::vector<RdEntry>> read_rd_table(const uint8_t* data, size_t size, uint32_t chunk_count);
 
-// CHNK payload: varint first unit, varint unit count, u8 flags, then the SPIHT bits of the
-// units, MSB first, zero-padded to a byte. With kChunkFiltered the units of blocks that the
-// session's frame skipping does not send are absent (server-side filtering).
+// CHNK payload: varint first unit, varint unit count, u8 flags (with kChunkFiltered: varint k1,
+// varint k2), then kLaneCount varint lane lengths in bytes, then the lanes' range-coded bytes
+// in lane order (codec/stream_layout.h, lane_of_block). A filtered chunk (server-side frame
+// skipping) has the lanes its session does not receive emptied (length 0).
 inline constexpr uint8_t kChunkFiltered = 1;
 struct ChunkHeader {
   uint64_t first_unit = 0;
   uint64_t unit_count = 0;
   uint8_t flags = 0;
   uint32_t k1 = 1, k2 = 1;  // present when filtered
-  size_t bits_offset = 0;   // byte offset of the bits within the payload
+  std::array<uint64_t, kLaneCount> lane_bytes{};
+  size_t data_offset = 0;   // byte offset of lane 0's data within the payload (set by read)
 };
-void write_chunk_header(std::vector<uint8_t>& out, const ChunkHeader& header);
+// Header, lane table and the lanes' bytes (lanes.size() == kLaneCount; lane_bytes is taken from
+// the lanes).
+std::vector<uint8_t> write_chunk(ChunkHeader header, const std::vector<std::vector<uint8_t>>& lanes);
+// Bytes of the header and lane table write_chunk writes for `header.lane_bytes`.
+uint64_t chunk_header_bytes(const ChunkHeader& header);
+// Reads the header and lane table. The lane lengths are not checked against `size`: a chunk
+// cut short by a truncated transfer is legal (the caller knows whether it expects it whole).
 StatusOr<ChunkHeader> read_chunk_header(const uint8_t* data, size_t size, uint64_t total_units);
 
 }  // namespace mocast

@@ -2,6 +2,7 @@
 
 #include "codec/temporal.h"
 
+#include <bit>
 #include <cassert>
 #include <algorithm>
 #include <cstdlib>
@@ -72,6 +73,22 @@ uint32_t skip_of(const CodedSegment& segment, const FrameSkip& skip) {
 
 bool is_block_sent(const StreamLayout& layout, const Block& block, const FrameSkip& skip) {
   return block.rank % temporal_spacing(skip_of(layout.segments[block.segment], skip)) == 0;
+}
+
+uint32_t lane_of_block(const StreamLayout& layout, const Block& block) {
+  const MotionClass motion_class = layout.segments[block.segment].motion_class;
+  if (motion_class == MotionClass::kDrastic) return 0;
+  const int level = block.rank == 0 ? kMaxSkipLevel : std::min(kMaxSkipLevel, std::countr_zero(block.rank));
+  const uint32_t first = motion_class == MotionClass::kGentle ? 1 : 1 + kMaxSkipLevel + 1;
+  return first + uint32_t(kMaxSkipLevel - level);
+}
+
+bool is_lane_sent(uint32_t lane, const FrameSkip& skip) {
+  if (lane == 0) return true;
+  const bool gentle = lane <= uint32_t(kMaxSkipLevel) + 1;
+  const int level = kMaxSkipLevel - int(lane - (gentle ? 1 : kMaxSkipLevel + 2));
+  const uint32_t spacing = temporal_spacing(std::max<uint32_t>(1, gentle ? skip.k1 : skip.k2));
+  return level >= std::countr_zero(spacing);
 }
 
 }  // namespace mocast

@@ -4,10 +4,12 @@
 // build the same layout (codec/FORMAT.md, "Stream layout").
 #pragma once
 
+#include <bit>
 #include <cstdint>
 #include <vector>
 
 #include "codec/analysis.h"
+#include "codec/temporal.h"
 
 namespace mocast {
 
@@ -58,14 +60,27 @@ StreamLayout make_stream_layout(uint32_t num_vertices, const std::vector<uint32_
 // Frame skipping of a session (paper §7.4.1): drastic segments send every frame of their
 // cluster, gentle ones every k1-th, steady ones every k2-th, counted by rank within the cluster
 // (so a cluster's first frame is always sent). The temporal transform can serve spacings that
-// are powers of two: k is rounded down to one (k = 3 sends every 2nd frame), never up, so a
-// session never gets fewer frames than it asked for. k <= 1 sends every frame. The frames in
-// between are rebuilt as the temporal interpolation of the sent ones of the same segment.
+// are powers of two up to 128 (temporal_spacing): k is rounded down to one (k = 3 sends every
+// 2nd frame), never up, so a session never gets fewer frames than it asked for. k <= 1 sends
+// every frame. The frames in between are rebuilt as the temporal interpolation of the sent ones
+// of the same segment.
 struct FrameSkip {
   uint32_t k1 = 1;
   uint32_t k2 = 1;
   bool active() const { return k1 > 1 || k2 > 1; }
 };
 bool is_block_sent(const StreamLayout& layout, const Block& block, const FrameSkip& skip);
+
+// Lanes (codec/FORMAT.md, "CHNK"): every chunk carries the units of its blocks in kLaneCount
+// separately range-coded lanes, so that a server can drop what a session skips by cutting
+// byte ranges, with no decoding. A block's lane is fixed by its segment's motion class and its
+// temporal level (trailing zeros of its rank, capped at kMaxSkipLevel; rank 0 at the cap):
+// lane 0 holds every drastic block, lanes 1..8 the gentle ones, level 7 (the coarsest) first
+// down to level 0, lanes 9..16 the steady ones alike. A session with spacing 2^j for a class receives that
+// class's lanes of level >= j: exactly the blocks is_block_sent() says.
+inline constexpr int kMaxSkipLevel = std::countr_zero(kMaxSpacing);  // 7
+inline constexpr uint32_t kLaneCount = 1 + 2 * (kMaxSkipLevel + 1);
+uint32_t lane_of_block(const StreamLayout& layout, const Block& block);
+bool is_lane_sent(uint32_t lane, const FrameSkip& skip);
 
 }  // namespace mocast

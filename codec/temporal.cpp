@@ -1,6 +1,7 @@
 #include "codec/temporal.h"
 
 #include <bit>
+#include <algorithm>
 #include <cmath>
 
 namespace mocast {
@@ -91,6 +92,6 @@ std::vector<double> temporal_weights(uint32_t count) {
   return weights;
 }
 
-uint32_t temporal_spacing(uint32_t k) { return k <= 1 ? 1u : std::bit_floor(k); }
+uint32_t temporal_spacing(uint32_t k) { return k <= 1 ? 1u : std::min(kMaxSpacing, std::bit_floor(k)); }
 
 }  // namespace mocast

@@ -30,7 +30,9 @@ void temporal_inverse(Eigen::MatrixXf& m, uint32_t count);
 // rank buys about the same distortion decrease: SPIHT's plane order then stays rate-distortion
 // ordered across ranks.
 std::vector<double> temporal_weights(uint32_t count);
-// Largest power of two <= k (k >= 1): the frame spacing a skip factor k can be served with.
+// Largest power of two <= min(k, kMaxSpacing) (k >= 1): the frame spacing a skip factor k is
+// served with. The cap keeps the number of lanes of a chunk fixed (codec/stream_layout.h).
+inline constexpr uint32_t kMaxSpacing = 128;
 uint32_t temporal_spacing(uint32_t k);
 
 }  // namespace mocast

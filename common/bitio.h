@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cstring>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace mocast {
@@ -78,9 +79,15 @@ class BitReader {
 // `exhausted()` and returns 0, so every decision returned while !exhausted() equals the
 // encoder's, and a truncated stream decodes to an exact prefix of the decisions.
 
+// The adaptive probabilities of a set of contexts. A coder can start from the state another
+// coder left (take_probabilities), so one model can adapt across separately flushed streams
+// (the SPIHT lanes of successive chunks).
+using ContextProbabilities = std::vector<uint16_t>;
+
 class RangeEncoder {
  public:
   explicit RangeEncoder(int num_contexts) : probs_(size_t(num_contexts), kProbInit) {}
+  explicit RangeEncoder(ContextProbabilities probabilities) : probs_(std::move(probabilities)) {}
   void put_bit(uint32_t bit, int context) {
     assert(context >= 0 && size_t(context) < probs_.size());
     uint16_t& p = probs_[size_t(context)];
@@ -113,6 +120,8 @@ class RangeEncoder {
     for (int i = 0; i < 5; ++i) shift_low();
     return std::move(bytes_);
   }
+  // The adapted probabilities (the coder must not be used afterwards).
+  ContextProbabilities take_probabilities() { return std::move(probs_); }
 
   static constexpr int kProbBits = 11;
   static constexpr uint32_t kProbOne = 1u << kProbBits;
@@ -153,9 +162,13 @@ class RangeDecoder {
  public:
   // `data` must outlive the decoder. num_contexts must match the encoder's.
   RangeDecoder(const uint8_t* data, size_t size, int num_contexts)
-      : probs_(size_t(num_contexts), RangeEncoder::kProbInit), data_(data), size_(size) {
+      : RangeDecoder(data, size, ContextProbabilities(size_t(num_contexts), RangeEncoder::kProbInit)) {}
+  // Continues from the probabilities an earlier decoder left, as the encoder did.
+  RangeDecoder(const uint8_t* data, size_t size, ContextProbabilities probabilities)
+      : probs_(std::move(probabilities)), data_(data), size_(size) {
     for (int i = 0; i < 4; ++i) code_ = (code_ << 8) | next_byte();
   }
+  ContextProbabilities take_probabilities() { return std::move(probs_); }
   uint32_t get_bit(int context) {
     assert(context >= 0 && size_t(context) < probs_.size());
     if (past_end_) { exhausted_ = true; return 0; }

@@ -11,7 +11,7 @@
 
 namespace mocast::server {
 
-StatusOr<std::unique_ptr<CatalogItem>> CatalogItem::make(std::string name, std::vector<uint8_t> file, int threads) {
+StatusOr<std::unique_ptr<CatalogItem>> CatalogItem::make(std::string name, std::vector<uint8_t> file) {
   auto item = std::unique_ptr<CatalogItem>(new CatalogItem());
   item->name_ = std::move(name);
   item->file_ = std::move(file);
@@ -30,8 +30,9 @@ StatusOr<std::unique_ptr<CatalogItem>> CatalogItem::make(std::string name, std::
   if (item->rd_table_.size() != item->index_.chunk_sections.size()) {
     return make_error(ErrorCode::kCorrupt, "RD table rows do not match the chunk count");
   }
-  // The filter decodes every chunk, which also proves the file decodes before anyone is served.
-  MOCAST_ASSIGN_OR_RETURN(item->filter_, ChunkFilter::build(f, threads));
+  // The filter checks every chunk's CRC and lane table: a damaged file is refused before anyone
+  // is served.
+  MOCAST_ASSIGN_OR_RETURN(item->filter_, ChunkFilter::build(f));
   return item;
 }
 
@@ -107,7 +108,7 @@ namespace {
 
 Status add_encoded(Catalog& catalog, const std::string& path, const LoadOptions& options) {
   MOCAST_ASSIGN_OR_RETURN(std::vector<uint8_t> bytes, cli::read_file_bytes(path));
-  StatusOr<std::unique_ptr<CatalogItem>> item = CatalogItem::make(catalog_name(path), std::move(bytes), options.threads);
+  StatusOr<std::unique_ptr<CatalogItem>> item = CatalogItem::make(catalog_name(path), std::move(bytes));
   if (!item.ok()) return item.status().with_context(path);
   const std::string name = catalog.add(std::move(item).value());
   if (options.progress) options.progress("loaded " + path + " as '" + name + "'");
@@ -142,7 +143,7 @@ Status add_input(Catalog& catalog, const std::string& path, const LoadOptions& o
     if (!file) return make_error(ErrorCode::kIo, "cannot write " + out);
     if (options.progress) options.progress("saved " + out);
   }
-  StatusOr<std::unique_ptr<CatalogItem>> item = CatalogItem::make(name, std::move(bytes).value(), options.threads);
+  StatusOr<std::unique_ptr<CatalogItem>> item = CatalogItem::make(name, std::move(bytes).value());
   if (!item.ok()) return item.status().with_context(path);
   const std::string added = catalog.add(std::move(item).value());
   if (options.progress) {

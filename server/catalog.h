@@ -24,8 +24,9 @@ namespace mocast::server {
 
 class CatalogItem {
  public:
-  // Checks the container (index, META, RDTB) and builds the chunk filter (one full decode).
-  static StatusOr<std::unique_ptr<CatalogItem>> make(std::string name, std::vector<uint8_t> file, int threads = 0);
+  // Checks the container (index, META, RDTB) and builds the chunk filter (chunk CRCs and lane
+  // tables; no decoding).
+  static StatusOr<std::unique_ptr<CatalogItem>> make(std::string name, std::vector<uint8_t> file);
 
   const std::string& name() const { return name_; }
   const std::vector<uint8_t>& file() const { return file_; }
@@ -68,7 +69,7 @@ class Catalog {
 };
 
 struct LoadOptions {
-  int threads = 0;  // encoder and decoder threads
+  int threads = 0;  // encoder threads (for inputs encoded at start-up)
   // When set, each input encoded at start is also written there as <name>.mocast, so the next
   // start can serve the file without encoding again.
   std::string save_dir;

@@ -269,3 +269,107 @@ TEST_CASE("a target rate is met from below, a target KG error from below", "[cod
   REQUIRE(kg <= 0.3 * 1.001);
   REQUIRE(kg > 0.2);
 }
+
+TEST_CASE("a block's lane is sent exactly when the block is", "[codec][skip]") {
+  auto description = describe_stream(small_file().data(), small_file().size());
+  REQUIRE(description.ok());
+  const StreamLayout& layout = description->layout;
+  std::vector<uint32_t> blocks_per_lane(kLaneCount, 0);
+  for (const Block& block : layout.blocks) ++blocks_per_lane[lane_of_block(layout, block)];
+  REQUIRE(blocks_per_lane[0] > 0);  // the sample has drastic, gentle and steady segments
+  REQUIRE(std::count(blocks_per_lane.begin(), blocks_per_lane.end(), 0u) < int(kLaneCount) - 3);
+  for (uint32_t k1 : {1u, 2u, 3u, 4u, 8u, 200u}) {
+    for (uint32_t k2 : {1u, 2u, 5u, 16u, 128u, 1000u}) {
+      const FrameSkip skip{k1, k2};
+      for (const Block& block : layout.blocks) {
+        INFO("k1 " << k1 << " k2 " << k2 << " rank " << block.rank);
+        REQUIRE(is_lane_sent(lane_of_block(layout, block), skip) == is_block_sent(layout, block, skip));
+      }
+    }
+  }
+}
+
+TEST_CASE("malformed chunk lanes are rejected with specific errors", "[codec][reject]") {
+  const auto& file = small_file();
+  auto index = read_container_index(file.data(), file.size());
+  REQUIRE(index.ok());
+  REQUIRE(index->chunk_sections.size() >= 2);
+  const SectionEntry& entry = index->sections[index->chunk_sections[1]];
+  const uint8_t* original = file.data() + entry.offset;
+  auto units = describe_stream(file.data(), file.size())->layout.units().size();
+  auto header = read_chunk_header(original, size_t(entry.length), units);
+  REQUIRE(header.ok());
+  // The chunk's lanes, to rebuild variants of it. Variants are marked filtered (for k1 = 2,
+  // k2 = 4), which the decoder cannot check by CRC: only the lane checks stand in the way.
+  std::vector<std::vector<uint8_t>> lanes(kLaneCount);
+  const uint8_t* at = original + header->data_offset;
+  for (uint32_t lane = 0; lane < kLaneCount; ++lane) {
+    lanes[lane].assign(at, at + header->lane_bytes[lane]);
+    at += header->lane_bytes[lane];
+  }
+  ChunkHeader filtered = *header;
+  filtered.flags = kChunkFiltered;
+  filtered.k1 = 2;
+  filtered.k2 = 4;
+  const FrameSkip skip{2, 4};
+  auto decode_variant = [&](const std::vector<uint8_t>& payload) {
+    ProgressiveDecoder decoder;
+    DecoderOptions options;
+    options.skip = skip;
+    REQUIRE(decoder.open(file.data(), file.size(), options).ok());
+    return decoder.add_chunk(payload.data(), payload.size());
+  };
+  std::vector<std::vector<uint8_t>> kept = lanes;
+  uint32_t dropped = 0;
+  for (uint32_t lane = 0; lane < kLaneCount; ++lane) {
+    if (!is_lane_sent(lane, skip)) {
+      dropped += !kept[lane].empty();
+      kept[lane].clear();
+    }
+  }
+  REQUIRE(dropped > 0);
+  SECTION("the well-formed filtered chunk decodes") {
+    REQUIRE(decode_variant(write_chunk(filtered, kept)).ok());
+  }
+  SECTION("a filtered chunk carrying a lane its k1/k2 exclude") {
+    // One excluded lane back in (the smallest, so that the chunk stays shorter than the
+    // original and passes the length check).
+    uint32_t back = kLaneCount;
+    for (uint32_t lane = 0; lane < kLaneCount; ++lane) {
+      if (!is_lane_sent(lane, skip) && !lanes[lane].empty() &&
+          (back == kLaneCount || lanes[lane].size() < lanes[back].size())) {
+        back = lane;
+      }
+    }
+    auto with_excluded = kept;
+    with_excluded[back] = lanes[back];
+    const auto payload = write_chunk(filtered, with_excluded);
+    REQUIRE(payload.size() <= entry.length);
+    const Status st = decode_variant(payload);
+    REQUIRE(st.code() == ErrorCode::kCorrupt);
+    REQUIRE_THAT(st.message(), Catch::Contains("do not receive"));
+  }
+  SECTION("bytes after the last lane") {
+    auto payload = write_chunk(filtered, kept);
+    payload.push_back(0x55);
+    REQUIRE(decode_variant(payload).code() == ErrorCode::kCorrupt);
+  }
+  SECTION("a lane longer than the chunk") {
+    auto payload = write_chunk(filtered, kept);
+    payload.resize(payload.size() - 3);
+    const Status st = decode_variant(payload);
+    REQUIRE(st.code() == ErrorCode::kCorrupt);
+    REQUIRE_THAT(st.message(), Catch::Contains("runs past"));
+  }
+  SECTION("a lane with bytes but no units") {
+    uint32_t empty_lane = kLaneCount;
+    for (uint32_t lane = 0; lane < kLaneCount && empty_lane == kLaneCount; ++lane) {
+      if (is_lane_sent(lane, skip) && kept[lane].empty()) empty_lane = lane;
+    }
+    REQUIRE(empty_lane < kLaneCount);  // the sample's chunk 1 has sent lanes without units
+    kept[empty_lane] = {1, 2, 3, 4, 5};
+    const Status st = decode_variant(write_chunk(filtered, kept));
+    REQUIRE(st.code() == ErrorCode::kCorrupt);
+    REQUIRE_THAT(st.message(), Catch::Contains("no units"));
+  }
+}

@@ -62,7 +62,7 @@ const std::vector<uint8_t>& sample_file() {
 const server::Catalog& catalog() {
   static const server::Catalog c = [] {
     server::Catalog cat;
-    auto item = server::CatalogItem::make("sample", sample_file(), 2);
+    auto item = server::CatalogItem::make("sample", sample_file());
     REQUIRE(item.ok());
     cat.add(std::move(item).value());
     return cat;
@@ -243,7 +243,7 @@ class DroppingProxy {
 // ------------------------------------------------------------------------- chunk filter
 
 TEST_CASE("chunk filter: filtered chunks decode like a local decode with the same skip", "[streaming][filter]") {
-  auto built = ChunkFilter::build(sample_file(), 2);
+  auto built = ChunkFilter::build(sample_file());
   REQUIRE(built.ok());
   const ChunkFilter& filter = *built;
   const FrameSkip skip{2, 4};
@@ -271,7 +271,7 @@ TEST_CASE("chunk filter: filtered chunks decode like a local decode with the sam
 }
 
 TEST_CASE("chunk filter: without skipping the payload is the file's own chunk", "[streaming][filter]") {
-  auto built = ChunkFilter::build(sample_file(), 2);
+  auto built = ChunkFilter::build(sample_file());
   REQUIRE(built.ok());
   auto index = read_container_index(sample_file().data(), sample_file().size());
   REQUIRE(index.ok());

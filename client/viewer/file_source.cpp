@@ -208,7 +208,7 @@ void FileSource::restart(uint32_t k1, uint32_t k2) {
   end_pending_ = false;
   last_time_ = clock_();
   if (filter_needed() && !filter_ && !filter_job_.valid() && !filter_error_) {
-    // The filter needs the unit bit ranges of the whole file: one full decode, off this thread.
+    // The filter reads and CRC-checks every chunk of the file: off this thread.
     const std::vector<uint8_t>* file = &file_;
     filter_job_ = std::async(std::launch::async, [file] { return ChunkFilter::build(*file); });
   }

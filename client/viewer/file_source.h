@@ -4,7 +4,7 @@
 // section as one payload), delivers a payload once the simulated link has carried all its
 // bytes, and stops where the server would: at the quality target, on "stop here", or at the
 // end. With frame skipping it sends the payloads a server would send (codec/chunk_filter.h),
-// built once in the background because that costs a full decode.
+// built once in the background (it reads and CRC-checks every chunk).
 #pragma once
 
 #include <functional>
