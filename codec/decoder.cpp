@@ -35,6 +35,7 @@ struct ProgressiveDecoder::State {
   SharedBases bases;
   std::vector<SpihtDecoder> blocks;
   std::vector<uint32_t> lane_of_block;
+  std::vector<int64_t> reference_of_block;  // reference_block()
   std::vector<ContextProbabilities> lane_models;  // per lane: carried from chunk to chunk
   std::vector<std::vector<double>> rank_weights;  // per cluster: temporal_weights
   std::vector<bool> segment_dirty;
@@ -139,7 +140,10 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
   for (const Block& block : s->layout.blocks) {
     s->blocks.emplace_back(uint32_t(s->layout.segments[block.segment].vertices.size()), 3);
   }
-  for (const Block& block : s->layout.blocks) s->lane_of_block.push_back(lane_of_block(s->layout, block));
+  for (uint32_t b = 0; b < s->layout.blocks.size(); ++b) {
+    s->lane_of_block.push_back(lane_of_block(s->layout, s->layout.blocks[b]));
+    s->reference_of_block.push_back(reference_block(s->layout, b));
+  }
   s->lane_models.assign(kLaneCount, ContextProbabilities(kSpihtContextCount, RangeEncoder::kProbInit));
   for (const auto& frames : s->layout.cluster_frames) s->rank_weights.push_back(temporal_weights(uint32_t(frames.size())));
   s->segment_dirty.assign(s->layout.segments.size(), true);
@@ -195,7 +199,9 @@ Status ProgressiveDecoder::State::decode_chunk_payload(const uint8_t* payload, s
         const Unit& unit = units[size_t(u)];
         if (lane_of_block[unit.block] != lane) continue;
         has_units = true;
-        const bool complete = blocks[unit.block].decode_plane(unit.plane, source);
+        const int64_t reference = reference_of_block[unit.block];
+        const bool complete =
+            blocks[unit.block].decode_plane(unit.plane, source, reference >= 0 ? &blocks[size_t(reference)] : nullptr);
         segment_dirty[layout.blocks[unit.block].segment] = true;
         if (!complete) {
           // The bytes ran out inside a unit: a truncated transfer decodes as far as it went

@@ -200,6 +200,7 @@ class LaneCoder {
     for (uint32_t b = 0; b < q.blocks.size(); ++b) {
       encoders_.emplace_back(q.blocks[b].data(), uint32_t(q.blocks[b].size() / 3), 3);
       lane_of_block_.push_back(lane_of_block(layout, layout.blocks[b]));
+      reference_.push_back(reference_block(layout, b));
     }
   }
 
@@ -214,7 +215,8 @@ class LaneCoder {
       for (size_t u = begin; u < end; ++u) {
         if (lane_of_block_[units[u].block] != lane) continue;
         const size_t before = rc.size_estimate();
-        encoders_[units[u].block].encode_plane(units[u].plane, rc);
+        const int64_t reference = reference_[units[u].block];
+        encoders_[units[u].block].encode_plane(units[u].plane, rc, reference >= 0 ? &encoders_[size_t(reference)] : nullptr);
         if (unit_bytes) (*unit_bytes)[u] = double(rc.size_estimate() - before);
         any = true;
       }
@@ -227,6 +229,7 @@ class LaneCoder {
  private:
   std::vector<SpihtEncoder> encoders_;
   std::vector<uint32_t> lane_of_block_;
+  std::vector<int64_t> reference_;  // reference_block of each block
   std::vector<ContextProbabilities> models_;
 };
 

@@ -62,9 +62,14 @@ constexpr int kChannel = kSetB + kBands * 2;      // + channel*8 + first_step*4 
 constexpr int kSign = kChannel + 32;                     // + channel
 constexpr int kRefine = kSign + 4;                       // + (first refinement ? 0 : 1)
 constexpr int kCount = kRefine + 2;
+// Each of those contexts exists in four copies, chosen by what the reference block (the
+// temporal parent, coded earlier; see PlaneCoder) says about the same node: copy 0 "not
+// significant" / copy 1 "significant" (for a sign: copy 1 positive, copy 2 negative), copy 3
+// "no reference". Details of neighbouring frames are alike, so this is a strong predictor.
+constexpr int kReferenceCopies = 4;
 }  // namespace spiht_context
-constexpr int kSpihtContextCount = spiht_context::kCount;
-static_assert(kSpihtContextCount == 158, "the context count is part of the format (codec/FORMAT.md, SPIHT)");
+constexpr int kSpihtContextCount = spiht_context::kCount * spiht_context::kReferenceCopies;
+static_assert(kSpihtContextCount == 632, "the context count is part of the format (codec/FORMAT.md, SPIHT)");
 
 // Raw-bit adapters over BitWriter / BitReader (the context is ignored).
 struct RawBitSink {
@@ -129,10 +134,14 @@ struct State {
 //     void on_significant(i, c, negative), void on_refine(i, c, bit).
 // Returns false as soon as Io reports stopped(); the state then reflects every decision that
 // was completed (a significance is only recorded once its sign is known).
+// `reference` (may be null) is the list state of another block of the same size that both
+// sides have coded to the same point: its significance selects the copy of each context.
 template <class Io>
 class PlaneCoder {
  public:
-  PlaneCoder(State& s, int plane, Io& io) : s_(s), plane_(plane), io_(io) {}
+  PlaneCoder(State& s, int plane, Io& io, const State* reference) : s_(s), plane_(plane), io_(io), ref_(reference) {
+    assert(!ref_ || (ref_->n == s_.n && ref_->channels == s_.channels));
+  }
 
   bool run() {
     using namespace spiht_context;
@@ -142,7 +151,7 @@ class PlaneCoder {
       if (s_.coef(i) != kInLip) continue;
       const int ctx = kLip + band(i) * 4 + (i >= 2 && s_.active(i >> 1) ? 2 : 0) +
                       (i >= 1 && s_.active(i - 1) ? 1 : 0);
-      if (!test_listed(i, ctx)) return false;
+      if (!test_listed(i, ctx + ref_coef(i))) return false;
     }
     // Sorting pass, part 2: the LIS, in index order (children are visited after parents).
     for (uint32_t i = 1; s_.has_children(i); ++i) {
@@ -191,11 +200,12 @@ class PlaneCoder {
       if (implied_possible && c == s_.channels - 1 && !any_new) {
         bit = true;  // the vector is significant and no other channel was
       } else {
-        bit = io_.channel_bit(i, c, kChannel + c * 8 + (first ? 0 : 4) + (sig_channels < 3 ? sig_channels : 3));
+        bit = io_.channel_bit(i, c, kChannel + c * 8 + (first ? 0 : 4) + (sig_channels < 3 ? sig_channels : 3) +
+                                    ref_channel(i, c));
         if (io_.stopped()) return false;
       }
       if (!bit) continue;
-      const bool negative = io_.sign(i, c, kSign + c);
+      const bool negative = io_.sign(i, c, kSign + c + ref_sign(i, c));
       if (io_.stopped()) return false;
       s_.chan[i] = uint8_t(s_.chan[i] | (1u << c) | (negative ? 1u << (4 + c) : 0u));
       io_.on_significant(i, c, negative);
@@ -208,13 +218,14 @@ class PlaneCoder {
 
   bool process_set_a(uint32_t i) {
     using namespace spiht_context;
-    const bool sig = io_.set_sig(i, false, kSetA + band(i) * 2 + (s_.active(i) ? 1 : 0));
+    const bool sig = io_.set_sig(i, false, kSetA + band(i) * 2 + (s_.active(i) ? 1 : 0) +
+                                 ref_copy(ref_ && ref_->set(i) != kListA));
     if (io_.stopped()) return false;
     if (!sig) return true;
     bool sibling_sig = false;
     for (uint32_t k = 2 * i; k <= 2 * i + 1 && k < s_.n; ++k) {
       s_.set_coef(k, kInLip);
-      if (!test_listed(k, kChild + band(k) * 2 + (sibling_sig ? 1 : 0))) return false;
+      if (!test_listed(k, kChild + band(k) * 2 + (sibling_sig ? 1 : 0) + ref_coef(k))) return false;
       sibling_sig = s_.active(k);
     }
     s_.set_set(i, s_.has_grandchildren(i) ? kListB : kListNone);
@@ -225,7 +236,8 @@ class PlaneCoder {
     using namespace spiht_context;
     const uint32_t k0 = 2 * i, k1 = 2 * i + 1;
     const bool child_sig = s_.active(k0) || (k1 < s_.n && s_.active(k1));
-    const bool sig = io_.set_sig(i, true, kSetB + band(i) * 2 + (child_sig ? 1 : 0));
+    const bool sig = io_.set_sig(i, true, kSetB + band(i) * 2 + (child_sig ? 1 : 0) +
+                                 ref_copy(ref_ && ref_->set(i) == kListNone));
     if (io_.stopped()) return false;
     if (!sig) return true;
     s_.set_set(i, kListNone);
@@ -244,9 +256,21 @@ class PlaneCoder {
     return rel < 0 ? 0 : (rel >= spiht_context::kBands ? spiht_context::kBands - 1 : rel);
   }
 
+  // Offset of the context copy (spiht_context::kReferenceCopies) for what the reference says.
+  int ref_copy(bool significant) const {
+    return spiht_context::kCount * (ref_ ? (significant ? 1 : 0) : 3);
+  }
+  int ref_coef(uint32_t i) const { return ref_copy(ref_ && ref_->active(i)); }
+  int ref_channel(uint32_t i, int c) const { return ref_copy(ref_ && (ref_->chan[i] >> c) & 1u); }
+  int ref_sign(uint32_t i, int c) const {
+    if (!ref_ || !((ref_->chan[i] >> c) & 1u)) return ref_copy(false);
+    return spiht_context::kCount * (((ref_->chan[i] >> (4 + c)) & 1u) ? 2 : 1);
+  }
+
   State& s_;
   int plane_;
   Io& io_;
+  const State* ref_;
 };
 
 }  // namespace spiht_detail
@@ -262,12 +286,14 @@ class SpihtEncoder {
   // empty plane costs one decision per root entry: 3 when n > 2). The decoder must start at the
   // same plane (the caller transmits it). Sink: put_bit(uint32_t bit, int context); the same
   // Sink (e.g. one RangeEncoder) may be shared by many blocks, interleaved plane by plane.
+  // `reference`: another block's encoder (same size) whose state selects context copies; the
+  // decoder must pass the decoder of that block at the same point of the stream.
   template <class Sink>
-  void encode_plane(int plane, Sink& out) {
+  void encode_plane(int plane, Sink& out, const SpihtEncoder* reference = nullptr) {
     assert(plane >= 0 && plane < 32 && plane < last_plane_);
     last_plane_ = plane;
     EncoderIo<Sink> io{*this, out, plane};
-    spiht_detail::PlaneCoder<EncoderIo<Sink>>(state_, plane, io).run();
+    spiht_detail::PlaneCoder<EncoderIo<Sink>>(state_, plane, io, reference ? &reference->state_ : nullptr).run();
   }
 
   uint32_t size() const { return state_.n; }
@@ -316,12 +342,14 @@ class SpihtDecoder {
   // reconstruction (every decision read before the end is applied) and no further plane may
   // be decoded (later calls return false).
   template <class Source>
-  bool decode_plane(int plane, Source& in) {
+  bool decode_plane(int plane, Source& in, const SpihtDecoder* reference = nullptr) {
     assert(plane >= 0 && plane < 32);
     if (failed_ || plane >= last_plane_) return false;
     last_plane_ = plane;
     DecoderIo<Source> io{*this, in, plane};
-    if (!spiht_detail::PlaneCoder<DecoderIo<Source>>(state_, plane, io).run()) failed_ = true;
+    if (!spiht_detail::PlaneCoder<DecoderIo<Source>>(state_, plane, io, reference ? &reference->state_ : nullptr).run()) {
+      failed_ = true;
+    }
     return !failed_;
   }
 

@@ -83,6 +83,12 @@ uint32_t lane_of_block(const StreamLayout& layout, const Block& block) {
   return first + uint32_t(kMaxSkipLevel - level);
 }
 
+int64_t reference_block(const StreamLayout& layout, uint32_t b) {
+  const uint32_t rank = layout.blocks[b].rank;
+  if (rank == 0) return -1;
+  return int64_t(b) - int64_t(rank & (~rank + 1));  // blocks of a segment are consecutive by rank
+}
+
 bool is_lane_sent(uint32_t lane, const FrameSkip& skip) {
   if (lane == 0) return true;
   const bool gentle = lane <= uint32_t(kMaxSkipLevel) + 1;

@@ -81,6 +81,11 @@ bool is_block_sent(const StreamLayout& layout, const Block& block, const FrameSk
 inline constexpr int kMaxSkipLevel = std::countr_zero(kMaxSpacing);  // 7
 inline constexpr uint32_t kLaneCount = 1 + 2 * (kMaxSkipLevel + 1);
 uint32_t lane_of_block(const StreamLayout& layout, const Block& block);
+// The block whose SPIHT state selects the context copies of block b (codec/spiht.h): the same
+// segment at its temporal parent, rank r - 2^(trailing zeros of r), or -1 for rank 0. Its lane
+// is b's own or one of the same class at a coarser level, coded earlier in every chunk, and a
+// session that receives b's lane receives the parent's too.
+int64_t reference_block(const StreamLayout& layout, uint32_t b);
 bool is_lane_sent(uint32_t lane, const FrameSkip& skip);
 
 }  // namespace mocast
