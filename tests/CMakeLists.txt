@@ -21,7 +21,8 @@ foreach(source ${MOCAST_TEST_SOURCES})
   target_compile_definitions(${test_name} PRIVATE
     MOCAST_DATA_DIR="${MOCAST_DATA_DIR}"
     MOCAST_TEST_DATA_DIR="${MOCAST_TEST_DATA_DIR}"
-    MOCAST_BINARY_DIR="${CMAKE_BINARY_DIR}")
+    MOCAST_BINARY_DIR="${CMAKE_BINARY_DIR}"
+    MOCAST_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
   catch_discover_tests(${test_name}
     PROPERTIES FIXTURES_REQUIRED shared_data TIMEOUT 300)
 endforeach()

@@ -1,0 +1,133 @@
+// Golden files: streams written by an earlier build of this format version must keep decoding
+// to the same animation (codec/FORMAT.md). tests/golden/<major.minor>/ holds one file per
+// version, encoded from a small built-in sample that exercises every format feature: several
+// clusters, drastic, gentle and steady segments (so lanes of all three classes), a vertex
+// order (VORD), a base packet and several refinement chunks.
+//
+// The checks are on what a decoder promises, not on bytes: every chunk prefix decodes, and its
+// KG error against the regenerated sample matches the rate-distortion table the old encoder
+// wrote (which it measured with its own decoder), as does a frame-skipping session. A decoder
+// change that alters what an old file means fails here.
+//
+// To add the file of a new format version: `test_golden "[.write-golden]"` writes
+// tests/golden/<current version>/walker48.mocast; commit it with the version bump.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+#include "codec/chunk_filter.h"
+#include "codec/decoder.h"
+#include "codec/encoder.h"
+#include "codec/format_version.h"
+#include "common/metrics.h"
+#include "common/sample.h"
+
+using namespace mocast;
+
+namespace {
+
+Animation golden_sample() {
+  SampleOptions o;
+  o.walk_frames = 24;
+  o.idle_frames = 12;
+  o.walk_again_frames = 12;
+  o.gait_period = 12;
+  return make_sample_animation(o);
+}
+
+std::filesystem::path golden_path(const std::string& version) {
+  return std::filesystem::path(MOCAST_GOLDEN_DIR) / version / "walker48.mocast";
+}
+
+std::vector<uint8_t> read_bytes(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  REQUIRE(in.good());
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// Decodes `file` chunk by chunk and checks each prefix against the RD table.
+void check_against_rd_table(const std::vector<uint8_t>& file, const Animation& original) {
+  ProgressiveDecoder decoder;
+  REQUIRE(decoder.open(file.data(), file.size()).ok());
+  const auto& table = decoder.rd_table();
+  const ContainerIndex& index = decoder.index();
+  REQUIRE(decoder.chunk_count() >= 3);
+  Animation decoded;
+  for (uint32_t c = 0; c < decoder.chunk_count(); ++c) {
+    if (c > 0) {
+      const SectionEntry& e = index.sections[index.chunk_sections[c]];
+      REQUIRE(decoder.add_chunk(file.data() + e.offset, size_t(e.length)).ok());
+    }
+    decoder.reconstruct(decoded);
+    INFO("chunk " << c);
+    REQUIRE(kg_error(original, decoded) == Approx(table[c].kg_error).epsilon(1e-4));
+  }
+}
+
+}  // namespace
+
+TEST_CASE("golden files of every readable format version decode as their encoder measured", "[codec][golden]") {
+  const Animation original = golden_sample();
+  const std::string current = format_version_string();
+  REQUIRE(std::filesystem::exists(golden_path(current)));  // a version bump commits its file
+  for (const auto& entry : std::filesystem::directory_iterator(MOCAST_GOLDEN_DIR)) {
+    const std::string version = entry.path().filename().string();
+    if (version.rfind(std::to_string(kFormatMajor) + ".", 0) != 0) continue;  // other majors are refused
+    INFO("format " << version);
+    const std::vector<uint8_t> file = read_bytes(golden_path(version));
+    check_against_rd_table(file, original);
+
+    // A frame-skipping session gets filtered chunks and still decodes (coarser).
+    auto filter = ChunkFilter::build(file);
+    REQUIRE(filter.ok());
+    DecoderOptions options;
+    options.skip = {2, 4};
+    ProgressiveDecoder decoder;
+    REQUIRE(decoder.open(file.data(), file.size(), options).ok());
+    uint64_t sent = 0, whole = 0;
+    for (uint32_t c = 1; c < filter->chunk_count(); ++c) {
+      const auto payload = filter->payload(file, c, options.skip);
+      sent += payload.size();
+      const SectionEntry& e = decoder.index().sections[decoder.index().chunk_sections[c]];
+      whole += e.length;
+      REQUIRE(decoder.add_chunk(payload.data(), payload.size()).ok());
+    }
+    REQUIRE(sent < whole);
+    const Animation skipped = decoder.release_reconstruction();
+    // The filtered session gets exactly what a local decoder skipping the same blocks gets.
+    DecodeLimits local;
+    local.options.skip = options.skip;
+    auto local_skipped = decode_file(file, local);
+    REQUIRE(local_skipped.ok());
+    REQUIRE(skipped.positions == local_skipped->positions);
+    const double kg_skip = kg_error(original, skipped);
+    REQUIRE(kg_skip >= decoder.rd_table().back().kg_error);
+    REQUIRE(kg_skip < 10.0);  // skipped frames are interpolated from their neighbours, not garbage
+  }
+}
+
+TEST_CASE("the golden file of this version carries every format feature", "[codec][golden]") {
+  // What the file is meant to exercise, so a regenerated file cannot silently lose coverage.
+  const std::vector<uint8_t> file = read_bytes(golden_path(format_version_string()));
+  auto description = describe_stream(file.data(), file.size());
+  REQUIRE(description.ok());
+  REQUIRE(description->header.has_vertex_order);
+  REQUIRE(description->layout.cluster_frames.size() >= 2);
+  bool classes[3] = {false, false, false};
+  for (const CodedSegment& segment : description->layout.segments) classes[int(segment.motion_class)] = true;
+  REQUIRE((classes[0] && classes[1] && classes[2]));
+}
+
+TEST_CASE("write the golden file of the current format version", "[.write-golden]") {
+  EncodeOptions options;
+  options.analysis.clusters = 3;
+  options.analysis.segments = 4;
+  auto encoded = encode_animation(golden_sample(), options);
+  REQUIRE(encoded.ok());
+  const auto path = golden_path(format_version_string());
+  std::filesystem::create_directories(path.parent_path());
+  std::ofstream out(path, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(encoded->data()), std::streamsize(encoded->size()));
+  REQUIRE(out.good());
+}
