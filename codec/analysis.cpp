@@ -427,18 +427,18 @@ std::vector<uint32_t> gft_segments(const VertexAdjacency& adj, const std::vector
   return seg;
 }
 
-Cluster segment_cluster(const Animation& anim, const MotionFeatures& mf, const VertexAdjacency& adj,
-                        std::vector<uint32_t> frames, int segments, uint64_t stream,
-                        const AnalysisOptions& o, WorkerPool& pool) {
-  Cluster cl;
-  cl.frames = std::move(frames);
+// Segments one cluster (its frames are set) from k-means labels, replacing any earlier
+// segmentation of it.
+void segment_cluster(const Animation& anim, const MotionFeatures& mf, const VertexAdjacency& adj,
+                     Cluster& cl, int segments, uint64_t stream, const AnalysisOptions& o,
+                     WorkerPool& pool) {
   size_t dim = 0;
   const std::vector<float> rows = spatial_rows(anim, mf, cl.frames, o.alpha, dim);
   const KMeansResult km = kmeans_points(rows.data(), anim.num_vertices, dim,
                                         kmeans_options(o, segments, stream), &pool);
   uint32_t count = 0;
   cl.segment_of_vertex = gft_segments(adj, km.labels, o, count);
-  cl.segments.resize(count);
+  cl.segments.assign(count, Segment{});
   for (uint32_t v = 0; v < anim.num_vertices; ++v)
     cl.segments[cl.segment_of_vertex[v]].vertices.push_back(v);
   // Mean |R| per segment over the cluster's frames, summed in frame then vertex order.
@@ -452,7 +452,6 @@ Cluster segment_cluster(const Animation& anim, const MotionFeatures& mf, const V
     cl.segments[s].mean_strength =
         sum[s] / (double(cl.segments[s].vertices.size()) * double(cl.frames.size()));
   }
-  return cl;
 }
 
 // =============================================================================================
@@ -524,20 +523,13 @@ int choose_segments(uint32_t num_vertices) {
   return int(std::max(1L, std::min(s, long(num_vertices))));
 }
 
-StatusOr<AnalysisResult> analyze(const Animation& anim, const AnalysisOptions& options) {
-  MOCAST_RETURN_IF_ERROR(validate_status(anim));
-  MOCAST_RETURN_IF_ERROR(check_options(anim, options));
-  const auto t_start = Clock::now();
-  WorkerPool pool(options.threads);
-  AnalysisResult r;
+namespace {
 
-  auto t0 = Clock::now();
-  r.features = features_impl(anim, options.lambda, pool);
-  r.times.features_s = seconds_since(t0);
-
-  // Temporal clustering.
-  t0 = Clock::now();
-  const uint32_t f = anim.num_frames;
+// Temporal clustering of r.features (options.clusters; 0 = automatic): sets cluster_of_frame,
+// chosen_clusters and the clusters' frames; the clusters have no segments yet.
+void cluster_frames_impl(const AnalysisOptions& options, AnalysisResult& r, WorkerPool& pool) {
+  const auto t0 = Clock::now();
+  const uint32_t f = r.features.num_frames;
   std::vector<uint32_t> labels(f, 0);
   int k = options.clusters;
   if (f >= 2 && k != 1) {
@@ -549,29 +541,85 @@ StatusOr<AnalysisResult> analyze(const Animation& anim, const AnalysisOptions& o
   // Renumber clusters by smallest frame and drop empty ones.
   std::vector<uint32_t> remap(size_t(std::max(k, 1)), UINT32_MAX);
   uint32_t nclusters = 0;
-  r.cluster_of_frame.resize(f);
+  r.cluster_of_frame.assign(f, 0);
   for (uint32_t j = 0; j < f; ++j) {
     uint32_t& m = remap[labels[j]];
     if (m == UINT32_MAX) m = nclusters++;
     r.cluster_of_frame[j] = m;
   }
-  std::vector<std::vector<uint32_t>> frames(nclusters);
-  for (uint32_t j = 0; j < f; ++j) frames[r.cluster_of_frame[j]].push_back(j);
+  r.clusters.assign(nclusters, Cluster{});
+  for (uint32_t j = 0; j < f; ++j) r.clusters[r.cluster_of_frame[j]].frames.push_back(j);
   r.chosen_clusters = int(nclusters);
+  r.chosen_segments = 0;
   r.times.temporal_s = seconds_since(t0);
+}
 
-  // Spatial segmentation per cluster.
-  t0 = Clock::now();
+void segment_clusters_impl(const Animation& anim, const AnalysisOptions& options, AnalysisResult& r,
+                           WorkerPool& pool) {
+  const auto t0 = Clock::now();
   const int s = options.segments > 0 ? options.segments : choose_segments(anim.num_vertices);
   r.chosen_segments = s;
   const VertexAdjacency adj = build_vertex_adjacency(anim.num_vertices, anim.triangles);
-  r.clusters.reserve(nclusters);
-  for (uint32_t c = 0; c < nclusters; ++c) {
-    r.clusters.push_back(segment_cluster(anim, r.features, adj, std::move(frames[c]), s,
-                                         kSpatialStreamBase + c, options, pool));
+  for (uint32_t c = 0; c < r.clusters.size(); ++c) {
+    segment_cluster(anim, r.features, adj, r.clusters[c], s, kSpatialStreamBase + c, options, pool);
   }
   assign_motion_classes(r, options);
   r.times.spatial_s = seconds_since(t0);
+}
+
+Status check_features(const Animation& anim, const AnalysisResult& r) {
+  if (r.features.num_vertices != anim.num_vertices || r.features.num_frames != anim.num_frames)
+    return make_error(ErrorCode::kUsage, "analysis result does not belong to this animation");
+  return {};
+}
+
+}  // namespace
+
+StatusOr<AnalysisResult> analyze_temporal(const Animation& anim, const AnalysisOptions& options) {
+  MOCAST_RETURN_IF_ERROR(validate_status(anim));
+  MOCAST_RETURN_IF_ERROR(check_options(anim, options));
+  const auto t_start = Clock::now();
+  WorkerPool pool(options.threads);
+  AnalysisResult r;
+  const auto t0 = Clock::now();
+  r.features = features_impl(anim, options.lambda, pool);
+  r.times.features_s = seconds_since(t0);
+  cluster_frames_impl(options, r, pool);
+  r.times.total_s = seconds_since(t_start);
+  return r;
+}
+
+Status cluster_frames(const Animation& anim, const AnalysisOptions& options, AnalysisResult& result) {
+  MOCAST_RETURN_IF_ERROR(check_options(anim, options));
+  MOCAST_RETURN_IF_ERROR(check_features(anim, result));
+  WorkerPool pool(options.threads);
+  cluster_frames_impl(options, result, pool);
+  result.times.spatial_s = 0;
+  result.times.total_s = result.times.features_s + result.times.temporal_s;
+  return {};
+}
+
+Status segment_clusters(const Animation& anim, const AnalysisOptions& options, AnalysisResult& result) {
+  MOCAST_RETURN_IF_ERROR(check_options(anim, options));
+  MOCAST_RETURN_IF_ERROR(check_features(anim, result));
+  if (result.clusters.empty()) return make_error(ErrorCode::kUsage, "segment_clusters needs clustered frames");
+  WorkerPool pool(options.threads);
+  segment_clusters_impl(anim, options, result, pool);
+  result.times.total_s = result.times.features_s + result.times.temporal_s + result.times.spatial_s;
+  return {};
+}
+
+StatusOr<AnalysisResult> analyze(const Animation& anim, const AnalysisOptions& options) {
+  MOCAST_RETURN_IF_ERROR(validate_status(anim));
+  MOCAST_RETURN_IF_ERROR(check_options(anim, options));
+  const auto t_start = Clock::now();
+  WorkerPool pool(options.threads);
+  AnalysisResult r;
+  const auto t0 = Clock::now();
+  r.features = features_impl(anim, options.lambda, pool);
+  r.times.features_s = seconds_since(t0);
+  cluster_frames_impl(options, r, pool);
+  segment_clusters_impl(anim, options, r, pool);
   r.times.total_s = seconds_since(t_start);
   return r;
 }

@@ -138,6 +138,19 @@ int choose_segments(uint32_t num_vertices);
 // min_segment_size > max_segment_size > 0).
 StatusOr<AnalysisResult> analyze(const Animation& anim, const AnalysisOptions& options = {});
 
+// The same analysis in stages, so that the encoder can try several K and S without
+// recomputing what they do not change (features for K; features and frame clusters for S).
+// analyze() is analyze_temporal() then segment_clusters(), with identical results.
+// analyze_temporal: features and temporal clustering; the clusters have frames but no segments.
+StatusOr<AnalysisResult> analyze_temporal(const Animation& anim, const AnalysisOptions& options = {});
+// Reclusters the frames of `result` (its features reused) with options.clusters and drops any
+// segmentation.
+Status cluster_frames(const Animation& anim, const AnalysisOptions& options, AnalysisResult& result);
+// Segments every cluster of `result` with options.segments and the size bounds and assigns
+// the motion classes, replacing an earlier segmentation. kUsage if `result` has no clusters
+// or was computed for another animation.
+Status segment_clusters(const Animation& anim, const AnalysisOptions& options, AnalysisResult& result);
+
 // Comparison of two motion strength curves (paper §7.4.3, retrieval).
 // Both curves are resampled by linear interpolation to L = max(|a|, |b|) points on a common
 // normalised time axis, and each is divided by its mean (shape, not amplitude, is compared;

@@ -266,6 +266,56 @@ TEST_CASE("analysis is deterministic across runs and thread counts") {
   CHECK(validate_analysis(a, *r3, o).ok());
 }
 
+TEST_CASE("staged analysis: rerunning the segmentation for another K or S equals a fresh analysis") {
+  const Animation a = cyclic_two_part(24, 12, 40, 10);
+  AnalysisOptions o;
+  o.max_segment_size = 60;
+  o.min_segment_size = 8;
+  auto same = [](const AnalysisResult& x, const AnalysisResult& y) {
+    CHECK(x.cluster_of_frame == y.cluster_of_frame);
+    CHECK(x.chosen_clusters == y.chosen_clusters);
+    CHECK(x.chosen_segments == y.chosen_segments);
+    CHECK(x.drastic_threshold == y.drastic_threshold);
+    REQUIRE(x.clusters.size() == y.clusters.size());
+    for (size_t c = 0; c < x.clusters.size(); ++c) {
+      CHECK(x.clusters[c].frames == y.clusters[c].frames);
+      CHECK(x.clusters[c].segment_of_vertex == y.clusters[c].segment_of_vertex);
+      REQUIRE(x.clusters[c].segments.size() == y.clusters[c].segments.size());
+      for (size_t s = 0; s < x.clusters[c].segments.size(); ++s)
+        CHECK(x.clusters[c].segments[s].motion_class == y.clusters[c].segments[s].motion_class);
+    }
+  };
+  auto staged = analyze_temporal(a, o);
+  REQUIRE(staged.ok());
+  CHECK(staged->chosen_clusters >= 2);
+  for (const Cluster& c : staged->clusters) CHECK(c.segments.empty());
+  REQUIRE(segment_clusters(a, o, *staged).ok());
+  auto full = analyze(a, o);
+  REQUIRE(full.ok());
+  same(*staged, *full);
+  // Another S on the same frame clusters, then one cluster: each equals analyze() with it.
+  for (int s : {3, 7}) {
+    o.segments = s;
+    REQUIRE(segment_clusters(a, o, *staged).ok());
+    auto fresh = analyze(a, o);
+    REQUIRE(fresh.ok());
+    same(*staged, *fresh);
+    CHECK(validate_analysis(a, *staged, o).ok());
+  }
+  o.clusters = 1;
+  REQUIRE(cluster_frames(a, o, *staged).ok());
+  CHECK(staged->clusters.size() == 1);
+  REQUIRE(segment_clusters(a, o, *staged).ok());
+  auto one = analyze(a, o);
+  REQUIRE(one.ok());
+  same(*staged, *one);
+  // A result of another animation is refused.
+  const Animation other = cyclic_two_part(6, 4, 10, 5);
+  CHECK(segment_clusters(other, o, *staged).code() == ErrorCode::kUsage);
+  AnalysisResult empty;
+  CHECK(segment_clusters(a, o, empty).code() == ErrorCode::kUsage);
+}
+
 TEST_CASE("segments are connected and size-bounded, isolated parts stay alone") {
   // Grid plus a separate 3-vertex triangle and an unreferenced vertex.
   Animation a = cyclic_two_part(20, 10, 24, 8);
