@@ -609,6 +609,15 @@ Status segment_clusters(const Animation& anim, const AnalysisOptions& options, A
   return {};
 }
 
+std::vector<int> segment_candidates(uint32_t num_vertices) {
+  const int rule = choose_segments(num_vertices);
+  std::vector<int> out = {rule};
+  for (int s : {8, 16}) {
+    if (s != rule && uint32_t(s) <= num_vertices) out.push_back(s);
+  }
+  return out;
+}
+
 StatusOr<AnalysisResult> analyze(const Animation& anim, const AnalysisOptions& options) {
   MOCAST_RETURN_IF_ERROR(validate_status(anim));
   MOCAST_RETURN_IF_ERROR(check_options(anim, options));

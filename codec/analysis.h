@@ -55,7 +55,8 @@ struct AnalysisOptions {
   double alpha = 0.7;   // geometry weight in segmentation
   double lambda = 0.5;  // curvature weight in motion strength
   // Hard bound on the vertex count of a coded segment (keeps GFT eigensolves cheap); a larger
-  // k-means segment is split. 0 = no bound.
+  // k-means segment is split. 0 = no bound. 512 codes cow 3 % smaller at KG 0.5 % but triples
+  // the client's basis rebuild (110 -> 330-440 ms on a loaded machine), so 256 stays.
   uint32_t max_segment_size = 256;
   // Connected pieces smaller than this are merged into a neighbouring segment.
   uint32_t min_segment_size = 16;
@@ -124,13 +125,21 @@ MotionFeatures compute_motion_features(const Animation& anim, double lambda = 0.
 // Automatic K (used when options.clusters == 0): the frame k-means (same seeding and
 // restarts as analyze) is run for K in [2, min(8, F / 8)] and the K with the highest mean
 // silhouette wins (ties: the smaller K). Returns 1 when that range is empty (F < 16) or all
-// frames have identical features. Kept separate so that a rate-distortion choice can replace it.
+// frames have identical features. The encoder codes this K and K = 1 and keeps the better.
 int choose_clusters(const MotionFeatures& features, const AnalysisOptions& options);
 
-// Automatic S (used when options.segments == 0): round(N / 600) clamped to [2, 12], never
-// more than N. The paper's hand-picked values (cow 6, dance 10) are of that order; the size
-// bound and the connectivity rules refine the segments afterwards anyway.
+// Automatic S of analyze() (used when options.segments == 0): round(N / 600) clamped to
+// [2, 12], never more than N. The paper's hand-picked values (cow 6, dance 10) are of that
+// order; the size bound and the connectivity rules refine the segments afterwards anyway.
 int choose_segments(uint32_t num_vertices);
+
+// The S values the encoder codes when S is automatic: choose_segments' value, then 8 and 16
+// (those at most N; unique). It keeps the one that codes best at equal quality
+// (codec/encoder.cpp). At KG 0.5 % the rate is a noisy function of S (up to 4 % between
+// neighbouring values, no trend with N), and among S in {2, 4, 6, 8, 12, 16, 24, 32} the best
+// of these three was within 1.5 % of the best of all on cow, dance, chicken, samba and horse
+// gallop; each further candidate costs about a fifth of a single encode.
+std::vector<int> segment_candidates(uint32_t num_vertices);
 
 // The full analysis. Errors: kInvalid for an animation that fails validate(); kUsage for
 // options out of range (negative K or S, K > F, S > N, alpha or lambda outside [0, 1],

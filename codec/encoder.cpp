@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <optional>
 
 #include "codec/connectivity.h"
 #include "codec/container.h"
@@ -24,13 +25,15 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
-// Everything that does not depend on the quantisation step: computed once, reused by the
-// step search.
+// Everything that does not depend on the quantisation step: computed once per (K, S)
+// candidate, reused by the step search.
 struct Transformed {
-  Animation coded;                          // positions and triangles in the coded numbering
+  // Positions and triangles in the coded numbering. Shared by all candidates while they are
+  // compared (the step search does not read it), then moved into the winner.
+  Animation coded;
   std::vector<uint8_t> connectivity;
   std::vector<uint32_t> new_to_old;
-  AnalysisResult analysis;
+  AnalysisResult analysis;                  // without the motion features (shared as well)
   StreamMaps maps;                          // without block planes
   StreamLayout layout;
   // Per segment: n x (3 * cluster frames) weighted temporal coefficients of the GFT spectrum.
@@ -39,31 +42,66 @@ struct Transformed {
   double signal_energy = 0;                  // ||B - E(B)||^2 for the KG error
 };
 
-Status transform(const Animation& anim, const EncodeOptions& options, Transformed& t, EncodeReport& report) {
-  auto progress = [&](const char* stage, double f) { if (options.progress) options.progress(stage, f); };
-  progress("connectivity", 0);
+// What neither the step nor the segmentation changes, computed once for every candidate:
+// the connectivity coding, the animation in the coded numbering and its adjacency, the KG
+// denominator, and (in `analysis`) the motion features and the current frame clustering.
+struct Prepared {
+  Animation coded;
+  std::vector<uint8_t> connectivity;
+  std::vector<uint32_t> new_to_old;
+  VertexAdjacency adjacency;
+  double signal_energy = 0;
+  AnalysisResult analysis;
+};
+
+Status prepare(const Animation& anim, const EncodeOptions& options, Prepared& p) {
+  if (options.progress) options.progress("connectivity", 0);
   ConnectivityEncoding conn = encode_connectivity(anim.triangles, anim.num_vertices);
   MOCAST_ASSIGN_OR_RETURN(DecodedConnectivity decoded,
                           decode_connectivity(conn.bytes.data(), conn.bytes.size(), anim.num_vertices,
                                               uint32_t(anim.num_triangles())));
-  t.connectivity = std::move(conn.bytes);
-  t.new_to_old = std::move(conn.new_to_old);
+  p.connectivity = std::move(conn.bytes);
+  p.new_to_old = std::move(conn.new_to_old);
 
   // Work in the coded numbering, with exactly the triangles the decoder will see.
-  t.coded = anim;
-  t.coded.triangles = std::move(decoded.triangles);
+  p.coded = anim;
+  p.coded.triangles = std::move(decoded.triangles);
   const uint32_t n_all = anim.num_vertices;
   for (uint32_t f = 0; f < anim.num_frames; ++f) {
     const float* src = anim.frame(f);
-    float* dst = t.coded.frame(f);
-    for (uint32_t v = 0; v < n_all; ++v) std::copy(src + size_t(t.new_to_old[v]) * 3, src + size_t(t.new_to_old[v]) * 3 + 3, dst + size_t(v) * 3);
+    float* dst = p.coded.frame(f);
+    for (uint32_t v = 0; v < n_all; ++v) std::copy(src + size_t(p.new_to_old[v]) * 3, src + size_t(p.new_to_old[v]) * 3 + 3, dst + size_t(v) * 3);
   }
+  p.adjacency = build_vertex_adjacency(n_all, p.coded.triangles);
+  // ||B - E(B)||^2, the KG error's denominator.
+  for (uint32_t f = 0; f < anim.num_frames; ++f) {
+    double centroid[3] = {0, 0, 0};
+    for (uint32_t v = 0; v < n_all; ++v) for (int k = 0; k < 3; ++k) centroid[k] += anim.vertex(f, v)[k];
+    for (double& c : centroid) c /= n_all;
+    for (uint32_t v = 0; v < n_all; ++v) {
+      for (int k = 0; k < 3; ++k) {
+        const double d = anim.vertex(f, v)[k] - centroid[k];
+        p.signal_energy += d * d;
+      }
+    }
+  }
+  return {};
+}
 
-  progress("analysis", 0);
-  const auto analysis_start = Clock::now();
-  MOCAST_ASSIGN_OR_RETURN(t.analysis, analyze(t.coded, options.analysis));
-  report.analysis_s = seconds_since(analysis_start);
+// The candidate of p.analysis as segmented now: stream layout, GFT bases, coefficients.
+void transform(const Prepared& p, const EncodeOptions& options, Transformed& t, EncodeReport& report) {
+  t.connectivity = p.connectivity;
+  t.new_to_old = p.new_to_old;
+  t.signal_energy = p.signal_energy;
+  t.analysis.cluster_of_frame = p.analysis.cluster_of_frame;
+  t.analysis.clusters = p.analysis.clusters;
+  t.analysis.times = p.analysis.times;
+  t.analysis.chosen_clusters = p.analysis.chosen_clusters;
+  t.analysis.chosen_segments = p.analysis.chosen_segments;
+  t.analysis.drastic_threshold = p.analysis.drastic_threshold;
+  t.analysis.steady_threshold = p.analysis.steady_threshold;
 
+  const uint32_t n_all = p.coded.num_vertices;
   t.maps.cluster_of_frame = t.analysis.cluster_of_frame;
   for (const Cluster& cluster : t.analysis.clusters) {
     t.maps.labels.push_back(cluster.segment_of_vertex);
@@ -71,10 +109,9 @@ Status transform(const Animation& anim, const EncodeOptions& options, Transforme
   }
   t.layout = make_stream_layout(n_all, t.maps.cluster_of_frame, t.maps.labels, t.maps.classes);
 
-  progress("basis", 0);
+  if (options.progress) options.progress("basis", 0);
   const auto basis_start = Clock::now();
-  const VertexAdjacency adjacency = build_vertex_adjacency(n_all, t.coded.triangles);
-  const SharedBases bases = build_shared_bases(adjacency, t.layout.segment_vertices(), options.threads);
+  const SharedBases bases = build_shared_bases(p.adjacency, t.layout.segment_vertices(), options.threads);
   report.basis_s = seconds_since(basis_start);
 
   // Forward GFT of every frame of every segment, G = V^T X, then the temporal transform over
@@ -86,8 +123,8 @@ Status transform(const Animation& anim, const EncodeOptions& options, Transforme
     Eigen::MatrixXd x(segment.vertices.size(), 3 * frames.size());
     for (uint32_t r = 0; r < frames.size(); ++r) {
       for (uint32_t i = 0; i < segment.vertices.size(); ++i) {
-        const float* p = t.coded.vertex(frames[r], segment.vertices[i]);
-        for (int k = 0; k < 3; ++k) x(i, 3 * r + k) = p[k];
+        const float* q = p.coded.vertex(frames[r], segment.vertices[i]);
+        for (int k = 0; k < 3; ++k) x(i, 3 * r + k) = q[k];
       }
     }
     Eigen::MatrixXd g = bases.bases[bases.basis_of_segment[s]].vectors.cast<double>().transpose() * x;
@@ -96,19 +133,6 @@ Status transform(const Animation& anim, const EncodeOptions& options, Transforme
     for (uint32_t r = 0; r < frames.size(); ++r) g.middleCols(3 * r, 3) *= weights[r];
     t.coefficients.push_back(std::move(g));
   }
-  // ||B - E(B)||^2, the KG error's denominator.
-  for (uint32_t f = 0; f < anim.num_frames; ++f) {
-    double centroid[3] = {0, 0, 0};
-    for (uint32_t v = 0; v < n_all; ++v) for (int k = 0; k < 3; ++k) centroid[k] += anim.vertex(f, v)[k];
-    for (double& c : centroid) c /= n_all;
-    for (uint32_t v = 0; v < n_all; ++v) {
-      for (int k = 0; k < 3; ++k) {
-        const double d = anim.vertex(f, v)[k] - centroid[k];
-        t.signal_energy += d * d;
-      }
-    }
-  }
-  return {};
 }
 
 struct Quantised {
@@ -339,27 +363,50 @@ Coded code_at(const Animation& anim, const Transformed& t, const EncodeOptions& 
 
 // The quantisation step: given, from a target KG error (the complete stream's error grows with
 // the step: bisection in log space) or a target rate (the size falls as the step grows), or
-// the default fraction of the bounding-box diagonal.
-double choose_step(const Transformed& t, const EncodeOptions& options, double diagonal, const Animation& anim) {
+// the default fraction of the bounding-box diagonal. `near_step` (0: none) is the step another
+// candidate segmentation needed for the same target: the GFT is orthonormal, so the error of a
+// step depends little on the segmentation (another S needs a step within 3 % on cow; another K
+// up to 25 % off) and the search starts from a narrow bracket around it, widened until it
+// holds the answer, instead of the whole range. Both searches stop at the
+// same bracket ratio, so the steps they find differ by at most that ratio from the exact one.
+double choose_step(const Transformed& t, const EncodeOptions& options, double diagonal, const Animation& anim,
+                   double near_step = 0) {
   if (options.step > 0) return options.step;
+  if (options.target_kg <= 0 && options.target_bpvf <= 0) return options.step_fraction * diagonal;
+  const double budget_bits = options.target_bpvf * double(anim.num_vertices) * anim.num_frames;
+  // True when the step is fine enough for the target: within the KG error, or over the budget
+  // (then the answer is coarser).
+  auto fine_enough = [&](double step) {
+    if (options.target_kg > 0) return quantise(t, step).kg_error <= options.target_kg;
+    return double(code_at(anim, t, options, step).bits()) > budget_bits;
+  };
+  const double floor_step = diagonal * 1e-7, ceiling_step = diagonal * 0.5;
+  double lo = floor_step, hi = ceiling_step;
+  if (near_step > 0) {
+    constexpr double kBracket = 1.03;
+    lo = std::max(floor_step, near_step / kBracket);
+    hi = std::min(ceiling_step, near_step * kBracket);
+    while (lo > floor_step && !fine_enough(lo)) {
+      hi = lo;
+      lo = std::max(floor_step, lo / (kBracket * kBracket));
+    }
+    while (hi < ceiling_step && fine_enough(hi)) {
+      lo = hi;
+      hi = std::min(ceiling_step, hi * kBracket * kBracket);
+    }
+  }
   if (options.target_kg > 0) {
-    double lo = diagonal * 1e-7, hi = diagonal * 0.5;
     for (int i = 0; i < 40 && hi / lo > 1.01; ++i) {
       const double mid = std::sqrt(lo * hi);
-      (quantise(t, mid).kg_error <= options.target_kg ? lo : hi) = mid;
+      (fine_enough(mid) ? lo : hi) = mid;
     }
     return lo;
   }
-  if (options.target_bpvf > 0) {
-    const double budget_bits = options.target_bpvf * double(anim.num_vertices) * anim.num_frames;
-    double lo = diagonal * 1e-7, hi = diagonal * 0.5;
-    for (int i = 0; i < 24 && hi / lo > 1.02; ++i) {
-      const double mid = std::sqrt(lo * hi);
-      (double(code_at(anim, t, options, mid).bits()) > budget_bits ? lo : hi) = mid;
-    }
-    return hi;
+  for (int i = 0; i < 24 && hi / lo > 1.02; ++i) {
+    const double mid = std::sqrt(lo * hi);
+    (fine_enough(mid) ? lo : hi) = mid;
   }
-  return options.step_fraction * diagonal;
+  return hi;
 }
 
 }  // namespace
@@ -376,33 +423,111 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
     return make_error(ErrorCode::kUsage, "base and chunk fractions must be in (0, 1]");
   }
   const double diagonal = std::max(bounding_box(anim).diagonal(), 1e-12);
-  // The number of temporal clusters, when automatic, is chosen by rate: the analysis proposes
-  // one (codec/analysis.h, choose_clusters), and one cluster (the whole sequence in time order,
-  // which the temporal transform likes best) is tried beside it; the smaller stream at the same
-  // quality wins.
-  Transformed t;
-  double step = 0;
-  Coded coded;
-  std::vector<int> candidates = {options.analysis.clusters};
-  for (size_t c = 0; c < candidates.size(); ++c) {
-    EncodeOptions candidate_options = options;
-    candidate_options.analysis.clusters = candidates[c];
-    Transformed candidate;
-    EncodeReport candidate_report;
-    MOCAST_RETURN_IF_ERROR(transform(anim, candidate_options, candidate, candidate_report));
+
+  Prepared prepared;
+  MOCAST_RETURN_IF_ERROR(prepare(anim, options, prepared));
+  if (options.progress) options.progress("analysis", 0);
+  const auto analysis_start = Clock::now();
+  AnalysisOptions analysis_options = options.analysis;
+  MOCAST_ASSIGN_OR_RETURN(prepared.analysis, analyze_temporal(prepared.coded, analysis_options));
+  const double analysis_s = seconds_since(analysis_start);
+
+  // Automatic K and S are chosen by rate-distortion: candidates are coded at equal quality and
+  // the best wins (`better`). K: one cluster (the whole sequence in time order, which the
+  // temporal transform likes best) and the analysis' own proposal (codec/analysis.h,
+  // choose_clusters), both at the rule's S (choose_segments). S: then, with the winning K, the
+  // other values of segment_candidates. Features, connectivity and the frame clustering are
+  // computed once; each candidate reruns only the segmentation, the bases, the transform and a
+  // step search that starts next to the best step so far (choose_step).
+  struct Candidate {
+    Transformed t;
+    double step = 0;
+    Coded coded;
+    EncodeReport report;  // stage times
+  };
+  // Equal quality. With a target KG every candidate's step meets it (the bisections stop
+  // within 1 % in step), so the smaller file wins; with a target rate every candidate is
+  // within the budget, so the lower KG wins. With a given or the default step all candidates
+  // are quantised with that one step; the GFT is orthonormal, so their errors are then nearly
+  // equal (cow at the default step: KG within 1 % across S; the proposal's K was 12 % worse
+  // and 43 % larger), and the smaller file wins. A
+  // Lagrangian would need a rate-distortion slope to weigh that spread against bytes; a user
+  // who fixes the step has fixed the distortion and asks for the smallest file at it.
+  // Ties keep the earlier candidate.
+  const bool step_search = options.step <= 0 && (options.target_kg > 0 || options.target_bpvf > 0);
+  auto better = [&](const Coded& a, const Coded& b) {
+    if (step_search && options.target_bpvf > 0) return a.q.kg_error < b.q.kg_error;
+    return a.bits() < b.bits();
+  };
+  std::optional<Candidate> best;
+  auto try_candidate = [&]() -> Status {
+    const auto candidate_start = Clock::now();
+    MOCAST_RETURN_IF_ERROR(segment_clusters(prepared.coded, analysis_options, prepared.analysis));
+    Candidate candidate;
+    candidate.report.analysis_s = seconds_since(candidate_start);
+    transform(prepared, options, candidate.t, candidate.report);
     if (options.progress) options.progress("coding", 0);
     const auto coding_start = Clock::now();
-    const double candidate_step = choose_step(candidate, options, diagonal, anim);
-    Coded candidate_coded = code_at(anim, candidate, options, candidate_step);
-    candidate_report.coding_s = seconds_since(coding_start);
-    if (c == 0 || candidate_coded.bits() < coded.bits()) {
-      report = candidate_report;
-      t = std::move(candidate);
-      step = candidate_step;
-      coded = std::move(candidate_coded);
+    candidate.step = choose_step(candidate.t, options, diagonal, anim, best ? best->step : 0);
+    candidate.coded = code_at(anim, candidate.t, options, candidate.step);
+    candidate.report.coding_s = seconds_since(coding_start);
+    EncodeReport::Candidate tried;
+    tried.clusters = uint32_t(candidate.t.layout.cluster_frames.size());
+    tried.kmeans_segments = uint32_t(prepared.analysis.chosen_segments);
+    tried.segments = uint32_t(candidate.t.layout.segments.size());
+    tried.step = candidate.step;
+    tried.draft_bytes = candidate.coded.draft.file.size();
+    tried.kg_error = candidate.coded.q.kg_error;
+    tried.seconds = seconds_since(candidate_start);
+    report.candidates.push_back(tried);
+    if (!best || better(candidate.coded, best->coded)) {
+      best = std::move(candidate);
+      report.chosen_candidate = uint32_t(report.candidates.size() - 1);
     }
-    if (options.analysis.clusters == 0 && c == 0 && t.analysis.chosen_clusters != 1) candidates.push_back(1);
+    return {};
+  };
+
+  analysis_options.segments = options.analysis.segments > 0 ? options.analysis.segments
+                                                            : choose_segments(anim.num_vertices);
+  if (options.analysis.clusters == 0 && prepared.analysis.chosen_clusters != 1) {
+    // The proposal's frame clusters are kept to come back to without rerunning its K search;
+    // one cluster is cheap to redo.
+    const std::vector<uint32_t> proposal_cluster_of_frame = prepared.analysis.cluster_of_frame;
+    const std::vector<Cluster> proposal_clusters = prepared.analysis.clusters;
+    const int proposal = prepared.analysis.chosen_clusters;
+    auto use_one_cluster = [&]() {
+      AnalysisOptions one = analysis_options;
+      one.clusters = 1;
+      return cluster_frames(prepared.coded, one, prepared.analysis);
+    };
+    MOCAST_RETURN_IF_ERROR(use_one_cluster());
+    MOCAST_RETURN_IF_ERROR(try_candidate());
+    prepared.analysis.cluster_of_frame = proposal_cluster_of_frame;
+    prepared.analysis.clusters = proposal_clusters;
+    prepared.analysis.chosen_clusters = proposal;
+    MOCAST_RETURN_IF_ERROR(try_candidate());
+    if (report.chosen_candidate == 0) MOCAST_RETURN_IF_ERROR(use_one_cluster());
+  } else {
+    MOCAST_RETURN_IF_ERROR(try_candidate());
   }
+  if (options.analysis.segments == 0) {
+    const int rule_segments = analysis_options.segments;
+    for (int segments : segment_candidates(anim.num_vertices)) {
+      if (segments == rule_segments) continue;
+      analysis_options.segments = segments;
+      MOCAST_RETURN_IF_ERROR(try_candidate());
+    }
+  }
+  report.analysis_s = analysis_s + best->report.analysis_s;
+  report.basis_s = best->report.basis_s;
+  report.coding_s = best->report.coding_s;
+  report.search_s = seconds_since(analysis_start);
+  Transformed t = std::move(best->t);
+  t.coded = std::move(prepared.coded);
+  t.analysis.features = std::move(prepared.analysis.features);
+  const double step = best->step;
+  Coded coded = std::move(best->coded);
+  report.kmeans_segments = report.candidates[report.chosen_candidate].kmeans_segments;
   const Quantised& q = coded.q;
   const EmbeddedStream& e = coded.e;
   const std::vector<size_t>& cuts = coded.cuts;

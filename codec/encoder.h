@@ -15,6 +15,10 @@
 namespace mocast {
 
 struct EncodeOptions {
+  // analysis.clusters or analysis.segments 0 (the defaults): chosen by rate-distortion. The
+  // encoder codes K = 1 and the analysis' proposal, then, with the better, every S of
+  // segment_candidates, each at equal quality (same target KG, same budget, or same step), and
+  // keeps the smallest file (the lowest KG for a target rate). EncodeReport lists the tries.
   AnalysisOptions analysis;
   // Quantisation step of the GFT coefficients. 0: step_fraction * bounding-box diagonal,
   // unless a target below asks for another.
@@ -51,7 +55,24 @@ struct EncodeReport {
   uint64_t maps_bytes = 0;
   uint64_t vertex_order_bytes = 0;
   double connectivity_bits_per_triangle = 0;
-  double analysis_s = 0, basis_s = 0, coding_s = 0, rd_s = 0, total_s = 0;
+  // S given to k-means per cluster (before the connectivity and size rules), as chosen.
+  uint32_t kmeans_segments = 0;
+  // Every (K, S) the automatic choice coded, in the order tried, and the one kept. With K and
+  // S both given there is one.
+  struct Candidate {
+    uint32_t clusters = 0;         // K after dropping empty clusters
+    uint32_t kmeans_segments = 0;  // S
+    uint32_t segments = 0;         // coded segments over all clusters
+    double step = 0;
+    uint64_t draft_bytes = 0;  // file size before the rate-distortion table is filled in
+    double kg_error = 0;       // of the complete stream, percent
+    double seconds = 0;
+  };
+  std::vector<Candidate> candidates;
+  uint32_t chosen_candidate = 0;
+  // analysis_s, basis_s and coding_s are the chosen candidate's (analysis_s includes the shared
+  // features and frame clustering); search_s is the whole choice of K and S, analysis included.
+  double analysis_s = 0, basis_s = 0, coding_s = 0, search_s = 0, rd_s = 0, total_s = 0;
 };
 
 StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const EncodeOptions& options,

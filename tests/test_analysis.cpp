@@ -395,6 +395,9 @@ TEST_CASE("automatic K and S") {
   CHECK(choose_segments(2904) == 5);
   CHECK(choose_segments(300) == 2);
   CHECK(choose_segments(1) == 1);
+  CHECK(segment_candidates(2904) == std::vector<int>{5, 8, 16});
+  CHECK(segment_candidates(7061) == std::vector<int>{12, 8, 16});
+  CHECK(segment_candidates(10) == std::vector<int>{2, 8});
   CHECK(choose_clusters(compute_motion_features(cyclic_two_part(8, 4, 15, 5)), {}) == 1);
 }
 

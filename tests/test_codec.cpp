@@ -269,3 +269,34 @@ TEST_CASE("a target rate is met from below, a target KG error from below", "[cod
   REQUIRE(kg <= 0.3 * 1.001);
   REQUIRE(kg > 0.2);
 }
+
+TEST_CASE("automatic K and S code no worse than each candidate alone, deterministically", "[codec][rd]") {
+  EncodeOptions o;  // K and S automatic
+  o.target_kg = 0.5;
+  EncodeReport report;
+  auto automatic = encode_animation(small_sample(), o, &report);
+  REQUIRE(automatic.ok());
+  REQUIRE(report.candidates.size() >= 3);  // one cluster, the proposal, other S values
+  const EncodeReport::Candidate& chosen = report.candidates[report.chosen_candidate];
+  CHECK(report.clusters == chosen.clusters);
+  CHECK(report.segments == chosen.segments);
+  CHECK(report.kmeans_segments == chosen.kmeans_segments);
+  CHECK(report.kg_error <= 0.5 * 1.001);
+  for (const EncodeReport::Candidate& candidate : report.candidates) {
+    CHECK(chosen.draft_bytes <= candidate.draft_bytes);
+    EncodeOptions fixed = o;
+    fixed.analysis.clusters = int(candidate.clusters);
+    fixed.analysis.segments = int(candidate.kmeans_segments);
+    EncodeReport alone;
+    REQUIRE(encode_animation(small_sample(), fixed, &alone).ok());
+    REQUIRE(alone.candidates.size() == 1);
+    CHECK(alone.segments == candidate.segments);
+    // Alone, the step search starts from the whole range; in the automatic choice it starts
+    // next to the best step so far. Both stop within 1 % of the exact step, which moves the
+    // size by less than that.
+    CHECK(double(report.bytes) <= 1.01 * double(alone.bytes));
+  }
+  auto again = encode_animation(small_sample(), o);
+  REQUIRE(again.ok());
+  CHECK(*again == *automatic);
+}

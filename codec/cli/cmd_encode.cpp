@@ -71,6 +71,15 @@ int run_encode(EncodeCliOptions opts) {
     j["step"] = report.step;
     j["clusters"] = report.clusters;
     j["segments"] = report.segments;
+    j["kmeans_segments"] = report.kmeans_segments;
+    nlohmann::json candidates = nlohmann::json::array();
+    for (const EncodeReport::Candidate& c : report.candidates) {
+      candidates.push_back({{"clusters", c.clusters}, {"kmeans_segments", c.kmeans_segments},
+                            {"segments", c.segments}, {"step", c.step}, {"draft_bytes", c.draft_bytes},
+                            {"kg_error_percent", c.kg_error}, {"seconds", c.seconds}});
+    }
+    j["candidates"] = candidates;
+    j["chosen_candidate"] = report.chosen_candidate;
     j["chunks"] = report.chunks;
     j["base_bytes"] = report.base_bytes;
     j["connectivity_bytes"] = report.connectivity_bytes;
@@ -80,13 +89,15 @@ int run_encode(EncodeCliOptions opts) {
     j["analysis_seconds"] = report.analysis_s;
     j["basis_seconds"] = report.basis_s;
     j["coding_seconds"] = report.coding_s;
+    j["search_seconds"] = report.search_s;
     j["rd_seconds"] = report.rd_s;
     std::printf("%s\n", j.dump(2).c_str());
   } else {
-    std::printf("%s: %llu bytes, %.4f bpvf, KG %.4f %%, %.2f s (%u clusters, %u segments, %u chunks, base %llu bytes)\n",
+    std::printf("%s: %llu bytes, %.4f bpvf, KG %.4f %%, %.2f s (%u clusters, S %u: %u segments, best of %zu, "
+                "%u chunks, base %llu bytes)\n",
                 opts.output.c_str(), static_cast<unsigned long long>(report.bytes), report.bpvf, report.kg_error,
-                report.total_s, report.clusters, report.segments, report.chunks,
-                static_cast<unsigned long long>(report.base_bytes));
+                report.total_s, report.clusters, report.kmeans_segments, report.segments, report.candidates.size(),
+                report.chunks, static_cast<unsigned long long>(report.base_bytes));
   }
   return kExitOk;
 }
