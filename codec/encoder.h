@@ -65,7 +65,7 @@ struct EncodeReport {
     uint32_t segments = 0;         // coded segments over all clusters
     double step = 0;
     uint64_t draft_bytes = 0;  // file size before the rate-distortion table is filled in
-    double kg_error = 0;       // of the complete stream, percent
+    double kg_error = 0;       // of the complete stream as quantise() estimates it, percent
     double seconds = 0;
   };
   std::vector<Candidate> candidates;
