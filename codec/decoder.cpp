@@ -10,6 +10,7 @@
 #include "codec/temporal.h"
 #include "codec/vertex_order.h"
 #include "common/bytes.h"
+#include "common/fresh_memory.h"
 
 namespace mocast {
 namespace {
@@ -33,7 +34,10 @@ struct ProgressiveDecoder::State {
   std::vector<uint32_t> output_triangles;
   std::vector<uint32_t> new_to_old;       // empty when the order is not restored
   SharedBases bases;
-  std::vector<SpihtDecoder> blocks;
+  // The state of every block, in one zero-filled buffer: the blocks of a stream are thousands,
+  // and one mapping with huge pages is touched with a few page faults instead of one per 4 KiB.
+  ZeroedBuffer block_memory;
+  std::vector<SpihtDecoder> blocks;  // in block_memory, so declared after it
   std::vector<std::vector<double>> rank_weights;  // per cluster: temporal_weights
   std::vector<bool> segment_dirty;
   // F * N * 3 in the output vertex numbering; allocated by the first reconstruct().
@@ -134,9 +138,15 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
   s->bases = build_shared_bases(adjacency, s->layout.segment_vertices(), options.threads);
   s->times.basis_s = seconds_since(basis_start);
 
+  auto block_size = [&](const Block& block) { return uint32_t(s->layout.segments[block.segment].vertices.size()); };
+  size_t block_bytes = 0;
+  for (const Block& block : s->layout.blocks) block_bytes += SpihtDecoder::storage_bytes(block_size(block), 3);
+  s->block_memory = ZeroedBuffer(block_bytes);
   s->blocks.reserve(s->layout.blocks.size());
+  uint8_t* memory = s->block_memory.data();
   for (const Block& block : s->layout.blocks) {
-    s->blocks.emplace_back(uint32_t(s->layout.segments[block.segment].vertices.size()), 3);
+    s->blocks.emplace_back(block_size(block), 3, memory);
+    memory += SpihtDecoder::storage_bytes(block_size(block), 3);
   }
   for (const auto& frames : s->layout.cluster_frames) s->rank_weights.push_back(temporal_weights(uint32_t(frames.size())));
   s->segment_dirty.assign(s->layout.segments.size(), true);

@@ -44,9 +44,22 @@ SpihtEncoder::SpihtEncoder(const int32_t* coeffs, uint32_t n, int channels, Spih
   }
 }
 
-SpihtDecoder::SpihtDecoder(uint32_t n, int channels, SpihtCoefficientMode mode) {
-  state_.init(n, channels, mode);
-  value_.assign(size_t(n) * size_t(channels), 0);
+SpihtDecoder::SpihtDecoder(uint32_t n, int channels, SpihtCoefficientMode mode)
+    : own_storage_(storage_bytes(n, channels), 0) {
+  value_ = reinterpret_cast<uint32_t*>(own_storage_.data());
+  state_.init(n, channels, mode, own_storage_.data() + size_t(n) * size_t(channels) * sizeof(uint32_t));
+}
+
+SpihtDecoder::SpihtDecoder(uint32_t n, int channels, uint8_t* zeroed, SpihtCoefficientMode mode) {
+  assert(reinterpret_cast<uintptr_t>(zeroed) % alignof(uint32_t) == 0);
+  value_ = reinterpret_cast<uint32_t*>(zeroed);
+  state_.init(n, channels, mode, zeroed + size_t(n) * size_t(channels) * sizeof(uint32_t));
+}
+
+size_t SpihtDecoder::storage_bytes(uint32_t n, int channels) {
+  // Magnitudes, then the state and channel bytes of the list state.
+  const size_t bytes = size_t(n) * size_t(channels) * sizeof(uint32_t) + 2 * size_t(n);
+  return (bytes + alignof(uint32_t) - 1) / alignof(uint32_t) * alignof(uint32_t);
 }
 
 void SpihtDecoder::reconstruct(int32_t* out) const {
@@ -65,7 +78,7 @@ void SpihtDecoder::reconstruct(int32_t* out) const {
 
 uint32_t SpihtDecoder::significant_count() const {
   uint32_t count = 0;
-  for (uint8_t flags : state_.chan) count += (flags & 15u) != 0;
+  for (uint32_t i = 0; i < state_.n; ++i) count += (state_.chan[i] & 15u) != 0;
   return count;
 }
 

@@ -99,16 +99,26 @@ struct State {
   int channels = 0;
   SpihtCoefficientMode mode = SpihtCoefficientMode::kSharedVector;
   int first_plane = -1;  // the first plane coded: the reference for plane-relative contexts
-  std::vector<uint8_t> state;
-  std::vector<uint8_t> chan;
+  uint8_t* state = nullptr;  // n entries
+  uint8_t* chan = nullptr;   // n entries
+  std::vector<uint8_t> own_storage;  // of state and chan, unless init() was given memory
+
+  State() = default;
+  State(State&&) = default;  // the pointers stay valid: the storage moves with its buffer
+  State& operator=(State&&) = default;
 
   void init(uint32_t count, int num_channels, SpihtCoefficientMode m) {
+    own_storage.assign(2 * size_t(count), 0);
+    init(count, num_channels, m, own_storage.data());
+  }
+  // `zeroed`: 2 * count zero bytes that outlive the state.
+  void init(uint32_t count, int num_channels, SpihtCoefficientMode m, uint8_t* zeroed) {
     assert(num_channels >= 1 && num_channels <= 4);
     n = count;
     channels = num_channels;
     mode = m;
-    state.assign(n, kHidden);
-    chan.assign(n, 0);
+    state = zeroed;  // kHidden
+    chan = zeroed + count;
     if (n > 0) state[0] = kInLip;
     if (n > 1) state[1] = uint8_t(kInLip | (n > 2 ? kListA : kListNone));
   }
@@ -309,6 +319,13 @@ class SpihtDecoder {
  public:
   SpihtDecoder(uint32_t n, int channels,
                SpihtCoefficientMode mode = SpihtCoefficientMode::kSharedVector);
+  // The same in caller-owned memory: `zeroed` is storage_bytes(n, channels) zero bytes, aligned
+  // for uint32_t, that outlive the decoder. Lets the thousands of blocks of a stream share one
+  // allocation (ProgressiveDecoder) instead of three each.
+  SpihtDecoder(uint32_t n, int channels, uint8_t* zeroed,
+               SpihtCoefficientMode mode = SpihtCoefficientMode::kSharedVector);
+  // Bytes of decoder state for a block, a multiple of alignof(uint32_t).
+  static size_t storage_bytes(uint32_t n, int channels);
 
   // Mirrors encode_plane (same planes in the same order). Source: get_bit(int context) and
   // exhausted(). Returns false if the source ran out mid-pass: the state stays a valid coarser
@@ -364,7 +381,8 @@ class SpihtDecoder {
   };
 
   spiht_detail::State state_;
-  std::vector<uint32_t> value_;  // magnitude reconstruction (midpoint encoded), n*C
+  uint32_t* value_ = nullptr;  // magnitude reconstruction (midpoint encoded), n*C
+  std::vector<uint8_t> own_storage_;  // of value_ and the state, unless given memory
   int last_plane_ = 32;
   bool failed_ = false;
 };

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "codec/spiht.h"
+#include "common/fresh_memory.h"
 
 using namespace mocast;
 
@@ -255,6 +256,54 @@ TEST_CASE("spiht decoding stops for good after running out", "[spiht]") {
   while (p >= 0 && dec.decode_plane(p, src)) --p;
   REQUIRE(p >= 0);
   CHECK_FALSE(dec.decode_plane(p > 0 ? p - 1 : 0, src));
+}
+
+TEST_CASE("spiht decoders side by side in one buffer decode like decoders owning their memory", "[spiht]") {
+  // As in a stream: blocks of several sizes (odd ones too, for the alignment of the next
+  // block), coded and decoded interleaved plane by plane.
+  const std::vector<uint32_t> sizes = {1, 2, 3, 17, 228, 5, 64};
+  std::vector<std::vector<int32_t>> values;
+  std::vector<SpihtEncoder> encoders;
+  int top = -1;
+  for (size_t b = 0; b < sizes.size(); ++b) {
+    values.push_back(synthetic_spectrum(sizes[b], 3, 4000.0, 100u + uint32_t(b)));
+    top = std::max(top, spiht_top_plane(values[b].data(), sizes[b], 3));
+  }
+  for (size_t b = 0; b < sizes.size(); ++b) encoders.emplace_back(values[b].data(), sizes[b], 3);
+  BitWriter w;
+  RawBitSink sink{&w};
+  for (int p = top; p >= 0; --p)
+    for (auto& e : encoders) e.encode_plane(p, sink);
+  const uint64_t bits = w.bit_count();
+  const auto bytes = w.finish();
+
+  size_t total = 0;
+  for (uint32_t n : sizes) total += SpihtDecoder::storage_bytes(n, 3);
+  // A cut inside a plane must leave the same state as in decoders of their own.
+  for (uint64_t available : {bits / 2, bits}) {
+    ZeroedBuffer memory(total);
+    std::vector<SpihtDecoder> shared, owning;
+    uint8_t* next = memory.data();
+    for (uint32_t n : sizes) {
+      shared.emplace_back(n, 3, next);
+      next += SpihtDecoder::storage_bytes(n, 3);
+      owning.emplace_back(n, 3);
+    }
+    for (auto* decoders : {&shared, &owning}) {
+      BitReader r(bytes.data(), bytes.size(), 0, available);
+      RawBitSource src{&r};
+      for (int p = top; p >= 0; --p)
+        for (auto& d : *decoders) d.decode_plane(p, src);
+    }
+    for (size_t k = 0; k < sizes.size(); ++k) {
+      std::vector<int32_t> from_shared(values[k].size()), from_owning(values[k].size());
+      shared[k].reconstruct(from_shared.data());
+      owning[k].reconstruct(from_owning.data());
+      CHECK(from_shared == from_owning);
+      CHECK(shared[k].significant_count() == owning[k].significant_count());
+      if (available == bits) CHECK(from_shared == values[k]);
+    }
+  }
 }
 
 TEST_CASE("spiht encoding is deterministic", "[spiht]") {
