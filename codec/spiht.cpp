@@ -45,9 +45,9 @@ SpihtEncoder::SpihtEncoder(const int32_t* coeffs, uint32_t n, int channels, Spih
 }
 
 SpihtDecoder::SpihtDecoder(uint32_t n, int channels, SpihtCoefficientMode mode)
-    : own_storage_(storage_bytes(n, channels), 0) {
-  value_ = reinterpret_cast<uint32_t*>(own_storage_.data());
-  state_.init(n, channels, mode, own_storage_.data() + size_t(n) * size_t(channels) * sizeof(uint32_t));
+    : own_storage_(storage_bytes(n, channels) / sizeof(uint32_t), 0) {
+  value_ = own_storage_.data();
+  state_.init(n, channels, mode, reinterpret_cast<uint8_t*>(value_ + size_t(n) * size_t(channels)));
 }
 
 SpihtDecoder::SpihtDecoder(uint32_t n, int channels, uint8_t* zeroed, SpihtCoefficientMode mode) {
@@ -59,7 +59,7 @@ SpihtDecoder::SpihtDecoder(uint32_t n, int channels, uint8_t* zeroed, SpihtCoeff
 size_t SpihtDecoder::storage_bytes(uint32_t n, int channels) {
   // Magnitudes, then the state and channel bytes of the list state.
   const size_t bytes = size_t(n) * size_t(channels) * sizeof(uint32_t) + 2 * size_t(n);
-  return (bytes + alignof(uint32_t) - 1) / alignof(uint32_t) * alignof(uint32_t);
+  return (bytes + sizeof(uint32_t) - 1) / sizeof(uint32_t) * sizeof(uint32_t);
 }
 
 void SpihtDecoder::reconstruct(int32_t* out) const {

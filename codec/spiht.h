@@ -324,7 +324,7 @@ class SpihtDecoder {
   // allocation (ProgressiveDecoder) instead of three each.
   SpihtDecoder(uint32_t n, int channels, uint8_t* zeroed,
                SpihtCoefficientMode mode = SpihtCoefficientMode::kSharedVector);
-  // Bytes of decoder state for a block, a multiple of alignof(uint32_t).
+  // Bytes of decoder state for a block, a multiple of sizeof(uint32_t).
   static size_t storage_bytes(uint32_t n, int channels);
 
   // Mirrors encode_plane (same planes in the same order). Source: get_bit(int context) and
@@ -382,7 +382,7 @@ class SpihtDecoder {
 
   spiht_detail::State state_;
   uint32_t* value_ = nullptr;  // magnitude reconstruction (midpoint encoded), n*C
-  std::vector<uint8_t> own_storage_;  // of value_ and the state, unless given memory
+  std::vector<uint32_t> own_storage_;  // of value_ and the state, unless given memory
   int last_plane_ = 32;
   bool failed_ = false;
 };
