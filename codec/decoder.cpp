@@ -289,7 +289,13 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
 void ProgressiveDecoder::State::update_positions() {
   const auto start = std::chrono::steady_clock::now();
   if (positions.empty()) {
-    positions.resize(size_t(header.num_frames) * header.num_vertices * 3);
+    // Huge pages for the ~10 MB of a typical animation (see common/fresh_memory.h). Reserving
+    // 2 MiB more than is used lets the last huge page lie wholly inside the allocation, so only
+    // the part before the first 2 MiB boundary is faulted in small pages.
+    const size_t count = size_t(header.num_frames) * header.num_vertices * 3;
+    positions.reserve(count + (size_t(2) << 20) / sizeof(float));
+    advise_huge_pages(positions.data(), positions.capacity() * sizeof(float));
+    positions.resize(count);
     std::fill(segment_dirty.begin(), segment_dirty.end(), true);
   }
   std::vector<uint32_t> dirty;
