@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <atomic>
+#include <functional>
 #include <thread>
 
 #include "codec/connectivity.h"
@@ -42,6 +43,14 @@ struct ProgressiveDecoder::State {
   std::vector<bool> segment_dirty;
   // F * N * 3 in the output vertex numbering; allocated by the first reconstruct().
   std::vector<float> positions;
+  // Working memory of reconstruct_segment(), one per reconstruction thread, sized for the
+  // largest segment and kept: allocated per segment it would be faulted in again every time.
+  struct SynthesisScratch {
+    std::vector<float> synthesis;       // n x 3F, column-major
+    std::vector<float> spectrum;        // n x 3, column-major
+    std::vector<int32_t> coefficients;  // n * 3
+  };
+  std::vector<SynthesisScratch> scratch;
   uint64_t next_unit = 0;
   uint32_t chunks_received = 0;
   bool ended = false;
@@ -51,7 +60,7 @@ struct ProgressiveDecoder::State {
   std::vector<uint32_t> first_block_of_segment;
 
   Status decode_chunk_payload(const uint8_t* payload, size_t size, bool truncated);
-  void reconstruct_segment(uint32_t segment);
+  void reconstruct_segment(uint32_t segment, SynthesisScratch& scratch);
   void update_positions();
   void describe(Animation& out) const;
 };
@@ -244,7 +253,7 @@ void ProgressiveDecoder::record_unit_bits(std::vector<std::pair<uint64_t, uint64
   state_->unit_bits = ranges;
 }
 
-void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
+void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg, SynthesisScratch& memory) {
   const CodedSegment& segment = layout.segments[seg];
   // Synthesis runs in single precision, like the basis (the output is float anyway).
   const Eigen::MatrixXf& basis = bases.bases[bases.basis_of_segment[seg]].vectors;
@@ -257,13 +266,16 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
   // non-zero coefficient (fine temporal levels have short bands). Then the temporal inverse,
   // which is linear, runs on positions. A block the session skips stays zero, so its frame
   // comes back as the temporal interpolation of the nearest sent ones.
-  Eigen::MatrixXf synthesis = Eigen::MatrixXf::Zero(n, 3 * Eigen::Index(frames.size()));
-  Eigen::MatrixXf spectrum(n, 3);
-  std::vector<int32_t> coefficients(size_t(n) * 3);
+  Eigen::Map<Eigen::MatrixXf> synthesis(memory.synthesis.data(), n, 3 * Eigen::Index(frames.size()));
+  Eigen::Map<Eigen::MatrixXf> spectrum(memory.spectrum.data(), n, 3);
+  int32_t* coefficients = memory.coefficients.data();
   for (uint32_t r = 0; r < frames.size(); ++r) {
     const uint32_t block = first_block + r;
-    if (!is_block_sent(layout, layout.blocks[block], options.skip)) continue;
-    blocks[block].reconstruct(coefficients.data());
+    if (!is_block_sent(layout, layout.blocks[block], options.skip)) {
+      synthesis.middleCols(3 * r, 3).setZero();
+      continue;
+    }
+    blocks[block].reconstruct(coefficients);
     const double scale = header.step / weights[r];
     uint32_t band = 0;
     for (uint32_t i = 0; i < n; ++i) {
@@ -273,7 +285,11 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
         if (q != 0) band = i + 1;
       }
     }
-    if (band > 0) synthesis.middleCols(3 * r, 3).noalias() = basis.leftCols(band) * spectrum.topRows(band);
+    if (band > 0) {
+      synthesis.middleCols(3 * r, 3).noalias() = basis.leftCols(band) * spectrum.topRows(band);
+    } else {
+      synthesis.middleCols(3 * r, 3).setZero();
+    }
   }
   temporal_inverse(synthesis, uint32_t(frames.size()));
   for (uint32_t r = 0; r < frames.size(); ++r) {
@@ -299,20 +315,33 @@ void ProgressiveDecoder::State::update_positions() {
     std::fill(segment_dirty.begin(), segment_dirty.end(), true);
   }
   std::vector<uint32_t> dirty;
+  size_t synthesis_size = 0, spectrum_size = 0;
   for (uint32_t seg = 0; seg < layout.segments.size(); ++seg) {
-    if (segment_dirty[seg]) dirty.push_back(seg);
+    if (!segment_dirty[seg]) continue;
+    dirty.push_back(seg);
     segment_dirty[seg] = false;
+    const CodedSegment& segment = layout.segments[seg];
+    const size_t values = segment.vertices.size() * 3;
+    spectrum_size = std::max(spectrum_size, values);
+    synthesis_size = std::max(synthesis_size, values * layout.cluster_frames[segment.cluster].size());
   }
   // Segments write disjoint vertices of their cluster's frames: they run in parallel.
   int threads = options.threads > 0 ? options.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::min<int>(threads, int(dirty.size()));
+  threads = std::max(1, std::min<int>(threads, int(dirty.size())));
+  if (scratch.size() < size_t(threads)) scratch.resize(size_t(threads));
   std::atomic<size_t> next{0};
-  auto work = [&] {
-    for (size_t k; (k = next.fetch_add(1)) < dirty.size();) reconstruct_segment(dirty[k]);
+  auto work = [&](SynthesisScratch& memory) {
+    // Grown by the thread that uses it, so that the threads fault their memory in in parallel.
+    if (memory.synthesis.size() < synthesis_size) memory.synthesis.resize(synthesis_size);
+    if (memory.spectrum.size() < spectrum_size) {
+      memory.spectrum.resize(spectrum_size);
+      memory.coefficients.resize(spectrum_size);
+    }
+    for (size_t k; (k = next.fetch_add(1)) < dirty.size();) reconstruct_segment(dirty[k], memory);
   };
   std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, std::ref(scratch[size_t(t)]));
+  work(scratch[0]);
   for (auto& t : pool) t.join();
   times.reconstruct_s = seconds_since(start);
 }

@@ -76,7 +76,7 @@ void temporal_forward(Eigen::MatrixXd& m, uint32_t count) {
 }
 
 void temporal_inverse(Eigen::MatrixXd& m, uint32_t count) { inverse(m, count); }
-void temporal_inverse(Eigen::MatrixXf& m, uint32_t count) { inverse(m, count); }
+void temporal_inverse(Eigen::Map<Eigen::MatrixXf> m, uint32_t count) { inverse(m, count); }
 
 std::vector<double> temporal_weights(uint32_t count) {
   std::vector<double> weights(count, 1.0);

@@ -22,9 +22,9 @@ namespace mocast {
 // Replaces frames by temporal coefficients.
 void temporal_forward(Eigen::MatrixXd& m, uint32_t count);
 // Replaces temporal coefficients by frames (double for the encoder's measurements, float for
-// the decoder's synthesis).
+// the decoder's synthesis, in its reused working memory).
 void temporal_inverse(Eigen::MatrixXd& m, uint32_t count);
-void temporal_inverse(Eigen::MatrixXf& m, uint32_t count);
+void temporal_inverse(Eigen::Map<Eigen::MatrixXf> m, uint32_t count);
 // The L2 norm of the frame-domain response to a unit coefficient at each rank. Coefficients are
 // multiplied by these before quantisation with the common step, so that a bit plane of any
 // rank buys about the same distortion decrease: SPIHT's plane order then stays rate-distortion
