@@ -34,6 +34,9 @@ struct ProgressiveDecoder::State {
   std::vector<uint32_t> coded_triangles;  // coded numbering
   std::vector<uint32_t> output_triangles;
   std::vector<uint32_t> new_to_old;       // empty when the order is not restored
+  VertexAdjacency adjacency;  // coded numbering; read by basis_build
+  // Builds the bases while the chunks are decoded; finished by the first reconstruct().
+  std::unique_ptr<SharedBasesBuild> basis_build;
   SharedBases bases;
   // The state of every block, in one zero-filled buffer: the blocks of a stream are thousands,
   // and one mapping with huge pages is touched with a few page faults instead of one per 4 KiB.
@@ -141,11 +144,11 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
   }
   s->times.parse_s = seconds_since(start);
 
-  // GFT bases: one per distinct vertex set (clusters often share segments), built in parallel.
-  const auto basis_start = std::chrono::steady_clock::now();
-  const VertexAdjacency adjacency = build_vertex_adjacency(h.num_vertices, s->coded_triangles);
-  s->bases = build_shared_bases(adjacency, s->layout.segment_vertices(), options.threads);
-  s->times.basis_s = seconds_since(basis_start);
+  // GFT bases: one per distinct vertex set (clusters often share segments). Helper threads
+  // start on them now; SPIHT decoding needs none, so the calling thread decodes the chunks
+  // meanwhile and joins in on the bases at the first reconstruct().
+  s->adjacency = build_vertex_adjacency(h.num_vertices, s->coded_triangles);
+  s->basis_build = std::make_unique<SharedBasesBuild>(s->adjacency, s->layout.segment_vertices(), options.threads);
 
   auto block_size = [&](const Block& block) { return uint32_t(s->layout.segments[block.segment].vertices.size()); };
   size_t block_bytes = 0;
@@ -303,6 +306,11 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg, SynthesisScrat
 }
 
 void ProgressiveDecoder::State::update_positions() {
+  if (basis_build) {
+    bases = basis_build->finish();
+    times.basis_s = basis_build->seconds();
+    basis_build.reset();
+  }
   const auto start = std::chrono::steady_clock::now();
   if (positions.empty()) {
     // Huge pages for the ~10 MB of a typical animation (see common/fresh_memory.h). Reserving

@@ -6,8 +6,9 @@
 // and a malformed stream yields a specific error Status. A chunk cut short (a truncated
 // transfer) is not an error: it decodes as far as it goes, and the stream ends there.
 //
-// Thread safety: one decoder is used by one thread at a time; open() builds the GFT bases on
-// several threads internally.
+// Thread safety: one decoder is used by one thread at a time. open() starts helper threads on
+// the GFT bases, which run on while chunks are decoded; the first reconstruct() joins in and
+// waits for them (a decoder destroyed before that stops them).
 #pragma once
 
 #include <cstdint>
@@ -32,7 +33,7 @@ struct DecoderOptions {
 
 struct DecoderTimes {
   double parse_s = 0;        // index, META, MAPS, connectivity
-  double basis_s = 0;        // GFT basis rebuild (wall clock, all threads)
+  double basis_s = 0;        // GFT basis rebuild (wall clock, all threads); set by the first reconstruct()
   double spiht_s = 0;        // SPIHT decoding, all chunks so far
   double reconstruct_s = 0;  // inverse GFT, last reconstruct() call
 };
@@ -60,7 +61,7 @@ class ProgressiveDecoder {
   static StatusOr<uint64_t> base_packet_size(const uint8_t* data, size_t size);
 
   // Parses the base packet (`data` holds at least its bytes, i.e. the file prefix
-  // [0, base_end)), rebuilds the GFT bases and decodes the base chunk.
+  // [0, base_end)), starts rebuilding the GFT bases and decodes the base chunk.
   Status open(const uint8_t* data, size_t size, const DecoderOptions& options = {});
 
   // Decodes the payload of the next CHNK section (chunk index chunks_received()). Unfiltered

@@ -102,16 +102,48 @@ std::vector<SegmentBasis> build_segment_bases(const VertexAdjacency& adjacency,
 
 SharedBases build_shared_bases(const VertexAdjacency& adjacency,
                                const std::vector<const std::vector<uint32_t>*>& segments, int threads) {
-  SharedBases shared;
+  return SharedBasesBuild(adjacency, segments, threads).finish();
+}
+
+SharedBasesBuild::SharedBasesBuild(const VertexAdjacency& adjacency,
+                                   const std::vector<const std::vector<uint32_t>*>& segments, int threads)
+    : adjacency_(adjacency), start_(std::chrono::steady_clock::now()) {
   std::map<std::vector<uint32_t>, uint32_t> unique;
-  std::vector<const std::vector<uint32_t>*> to_build;
   for (const std::vector<uint32_t>* segment : segments) {
-    auto [it, inserted] = unique.emplace(*segment, uint32_t(to_build.size()));
-    if (inserted) to_build.push_back(segment);
-    shared.basis_of_segment.push_back(it->second);
+    auto [it, inserted] = unique.emplace(*segment, uint32_t(to_build_.size()));
+    if (inserted) to_build_.push_back(segment);
+    result_.basis_of_segment.push_back(it->second);
   }
-  shared.bases = build_segment_bases(adjacency, to_build, threads);
-  return shared;
+  result_.bases.resize(to_build_.size());
+  // Largest first so that the threads finish together.
+  order_.resize(to_build_.size());
+  for (size_t i = 0; i < order_.size(); ++i) order_[i] = i;
+  std::stable_sort(order_.begin(), order_.end(),
+                   [&](size_t a, size_t b) { return to_build_[a]->size() > to_build_[b]->size(); });
+  if (threads <= 0) threads = int(std::max(1u, std::thread::hardware_concurrency()));
+  threads = std::min<int>(threads, int(to_build_.size()));
+  for (int t = 1; t < threads; ++t) helpers_.emplace_back([this] { work(); });
+}
+
+SharedBasesBuild::~SharedBasesBuild() {
+  next_.store(order_.size());  // unfinished: the helpers stop after the basis they are on
+  for (auto& t : helpers_) t.join();
+}
+
+void SharedBasesBuild::work() {
+  for (size_t i; (i = next_.fetch_add(1)) < order_.size();) {
+    result_.bases[order_[i]] = build_segment_basis(adjacency_, *to_build_[order_[i]]);
+    if (done_.fetch_add(1) + 1 == order_.size()) {
+      seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    }
+  }
+}
+
+SharedBases SharedBasesBuild::finish() {
+  work();
+  for (auto& t : helpers_) t.join();
+  helpers_.clear();
+  return std::move(result_);
 }
 
 }  // namespace mocast

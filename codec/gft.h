@@ -20,7 +20,10 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <atomic>
+#include <chrono>
 #include <cstdint>
+#include <thread>
 #include <vector>
 
 #include "codec/mesh_graph.h"
@@ -52,5 +55,35 @@ struct SharedBases {
 };
 SharedBases build_shared_bases(const VertexAdjacency& adjacency,
                                const std::vector<const std::vector<uint32_t>*>& segments, int threads = 0);
+
+// build_shared_bases in the background: the constructor starts threads - 1 helper threads (0 =
+// hardware concurrency) on the work, finish() has the calling thread join in and returns the
+// bases, the same as build_shared_bases gives. Lets a caller with other work (the decoder's
+// SPIHT decoding) use every core. `adjacency` and the segments must outlive the build. A build
+// destroyed before finish() is abandoned: the helpers stop after the basis they are on.
+class SharedBasesBuild {
+ public:
+  SharedBasesBuild(const VertexAdjacency& adjacency, const std::vector<const std::vector<uint32_t>*>& segments,
+                   int threads = 0);
+  ~SharedBasesBuild();
+  SharedBasesBuild(const SharedBasesBuild&) = delete;
+  SharedBasesBuild& operator=(const SharedBasesBuild&) = delete;
+
+  SharedBases finish();  // once
+  // Wall time from the start to the last basis built (valid after finish()).
+  double seconds() const { return seconds_; }
+
+ private:
+  void work();
+
+  const VertexAdjacency& adjacency_;
+  std::vector<const std::vector<uint32_t>*> to_build_;  // the distinct vertex sets: result_.bases
+  std::vector<size_t> order_;                           // indices into to_build_, largest first
+  SharedBases result_;
+  std::chrono::steady_clock::time_point start_;
+  std::atomic<size_t> next_{0}, done_{0};
+  double seconds_ = 0;  // written by the thread that completes the last basis
+  std::vector<std::thread> helpers_;
+};
 
 }  // namespace mocast

@@ -120,6 +120,32 @@ TEST_CASE("the decoder's GFT basis is identical to the encoder's", "[codec][gft]
   for (size_t i = 1; i < a.eigenvalues.size(); ++i) REQUIRE(a.eigenvalues[i] >= a.eigenvalues[i - 1]);
 }
 
+TEST_CASE("shared bases built in the background equal the direct ones; an unfinished build stops", "[codec][gft]") {
+  const Animation& anim = small_sample();
+  const VertexAdjacency adjacency = build_vertex_adjacency(anim.num_vertices, anim.triangles);
+  // Distinct and repeated vertex sets of several sizes.
+  std::vector<std::vector<uint32_t>> sets(4);
+  for (uint32_t v = 0; v < 120; ++v) sets[v % 3].push_back(v);
+  for (uint32_t v = 0; v < 60; ++v) sets[3].push_back(v);
+  const std::vector<const std::vector<uint32_t>*> segments = {&sets[0], &sets[3], &sets[1], &sets[0], &sets[2], &sets[3]};
+  const SharedBases direct = build_shared_bases(adjacency, segments, 1);
+  REQUIRE(direct.bases.size() == 4);
+  for (int threads : {1, 2, 3}) {
+    SharedBasesBuild build(adjacency, segments, threads);
+    const SharedBases background = build.finish();
+    CHECK(build.seconds() > 0);
+    CHECK(background.basis_of_segment == direct.basis_of_segment);
+    REQUIRE(background.bases.size() == direct.bases.size());
+    for (size_t b = 0; b < direct.bases.size(); ++b) {
+      const Eigen::MatrixXf& x = background.bases[b].vectors;
+      const Eigen::MatrixXf& y = direct.bases[b].vectors;
+      REQUIRE(x.size() == y.size());
+      CHECK(std::memcmp(x.data(), y.data(), sizeof(float) * size_t(x.size())) == 0);
+    }
+  }
+  { SharedBasesBuild abandoned(adjacency, segments, 2); }  // must neither hang nor crash
+}
+
 TEST_CASE("repeated eigenvalues get a canonical basis", "[gft]") {
   // A 4-cycle has eigenvalues 0, 2, 2, 4: the 2-dimensional eigenspace must come out the same
   // whatever order the vertices are labelled in... here: the same twice, orthonormal, and the
