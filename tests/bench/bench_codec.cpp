@@ -211,8 +211,9 @@ MocastRun run_mocast(const Animation& anim, const Config& cfg, double target_kg,
       run.kg = mocast::kg_error(anim, *decoded);
     }
   }
-  // Client basis rebuild: what open() spends rebuilding the GFT bases from connectivity and
-  // maps (the paper's weak point), best of 3.
+  // Client basis rebuild: the wall time of rebuilding the GFT bases from connectivity and maps
+  // (the paper's weak point), which open() starts and the first reconstruct() finishes; best
+  // of 3.
   run.basis_s = run.parse_s = 1e30;
   for (int r = 0; r < 3; ++r) {
     mocast::ProgressiveDecoder decoder;
@@ -223,6 +224,8 @@ MocastRun run_mocast(const Animation& anim, const Config& cfg, double target_kg,
       run.error = "open: " + st.to_string();
       return run;
     }
+    Animation coarse;
+    decoder.reconstruct(coarse);  // the bases are finished (and timed) by the first reconstruct
     run.basis_s = std::min(run.basis_s, decoder.times().basis_s);
     run.parse_s = std::min(run.parse_s, decoder.times().parse_s);
   }
