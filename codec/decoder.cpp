@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <atomic>
+#include <functional>
 #include <thread>
 
 #include "codec/connectivity.h"
@@ -10,6 +11,7 @@
 #include "codec/temporal.h"
 #include "codec/vertex_order.h"
 #include "common/bytes.h"
+#include "common/fresh_memory.h"
 
 namespace mocast {
 namespace {
@@ -32,8 +34,14 @@ struct ProgressiveDecoder::State {
   std::vector<uint32_t> coded_triangles;  // coded numbering
   std::vector<uint32_t> output_triangles;
   std::vector<uint32_t> new_to_old;       // empty when the order is not restored
+  VertexAdjacency adjacency;  // coded numbering; read by basis_build
+  // Builds the bases while the chunks are decoded; finished by the first reconstruct().
+  std::unique_ptr<SharedBasesBuild> basis_build;
   SharedBases bases;
-  std::vector<SpihtDecoder> blocks;
+  // The state of every block, in one zero-filled buffer: the blocks of a stream are thousands,
+  // and one mapping with huge pages is touched with a few page faults instead of one per 4 KiB.
+  ZeroedBuffer block_memory;
+  std::vector<SpihtDecoder> blocks;  // in block_memory, so declared after it
   std::vector<uint32_t> lane_of_block;
   std::vector<int64_t> reference_of_block;  // reference_block()
   std::vector<ContextProbabilities> lane_models;  // per lane: carried from chunk to chunk
@@ -41,6 +49,14 @@ struct ProgressiveDecoder::State {
   std::vector<bool> segment_dirty;
   // F * N * 3 in the output vertex numbering; allocated by the first reconstruct().
   std::vector<float> positions;
+  // Working memory of reconstruct_segment(), one per reconstruction thread, sized for the
+  // largest segment and kept: allocated per segment it would be faulted in again every time.
+  struct SynthesisScratch {
+    std::vector<float> synthesis;       // n x 3F, column-major
+    std::vector<float> spectrum;        // n x 3, column-major
+    std::vector<int32_t> coefficients;  // n * 3
+  };
+  std::vector<SynthesisScratch> scratch;
   uint64_t next_unit = 0;
   uint32_t chunks_received = 0;
   bool ended = false;
@@ -49,7 +65,7 @@ struct ProgressiveDecoder::State {
   std::vector<uint32_t> first_block_of_segment;
 
   Status decode_chunk_payload(const uint8_t* payload, size_t size, bool truncated);
-  void reconstruct_segment(uint32_t segment);
+  void reconstruct_segment(uint32_t segment, SynthesisScratch& scratch);
   void update_positions();
   void describe(Animation& out) const;
 };
@@ -130,15 +146,21 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
   }
   s->times.parse_s = seconds_since(start);
 
-  // GFT bases: one per distinct vertex set (clusters often share segments), built in parallel.
-  const auto basis_start = std::chrono::steady_clock::now();
-  const VertexAdjacency adjacency = build_vertex_adjacency(h.num_vertices, s->coded_triangles);
-  s->bases = build_shared_bases(adjacency, s->layout.segment_vertices(), options.threads);
-  s->times.basis_s = seconds_since(basis_start);
+  // GFT bases: one per distinct vertex set (clusters often share segments). Helper threads
+  // start on them now; SPIHT decoding needs none, so the calling thread decodes the chunks
+  // meanwhile and joins in on the bases at the first reconstruct().
+  s->adjacency = build_vertex_adjacency(h.num_vertices, s->coded_triangles);
+  s->basis_build = std::make_unique<SharedBasesBuild>(s->adjacency, s->layout.segment_vertices(), options.threads);
 
+  auto block_size = [&](const Block& block) { return uint32_t(s->layout.segments[block.segment].vertices.size()); };
+  size_t block_bytes = 0;
+  for (const Block& block : s->layout.blocks) block_bytes += SpihtDecoder::storage_bytes(block_size(block), 3);
+  s->block_memory = ZeroedBuffer(block_bytes);
   s->blocks.reserve(s->layout.blocks.size());
+  uint8_t* memory = s->block_memory.data();
   for (const Block& block : s->layout.blocks) {
-    s->blocks.emplace_back(uint32_t(s->layout.segments[block.segment].vertices.size()), 3);
+    s->blocks.emplace_back(block_size(block), 3, memory);
+    memory += SpihtDecoder::storage_bytes(block_size(block), 3);
   }
   for (uint32_t b = 0; b < s->layout.blocks.size(); ++b) {
     s->lane_of_block.push_back(lane_of_block(s->layout, s->layout.blocks[b]));
@@ -265,7 +287,7 @@ const std::vector<RdEntry>& ProgressiveDecoder::rd_table() const { return state_
 const DecoderTimes& ProgressiveDecoder::times() const { return state_->times; }
 const std::vector<uint32_t>& ProgressiveDecoder::triangles() const { return state_->output_triangles; }
 
-void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
+void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg, SynthesisScratch& memory) {
   const CodedSegment& segment = layout.segments[seg];
   // Synthesis runs in single precision, like the basis (the output is float anyway).
   const Eigen::MatrixXf& basis = bases.bases[bases.basis_of_segment[seg]].vectors;
@@ -278,13 +300,16 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
   // non-zero coefficient (fine temporal levels have short bands). Then the temporal inverse,
   // which is linear, runs on positions. A block the session skips stays zero, so its frame
   // comes back as the temporal interpolation of the nearest sent ones.
-  Eigen::MatrixXf synthesis = Eigen::MatrixXf::Zero(n, 3 * Eigen::Index(frames.size()));
-  Eigen::MatrixXf spectrum(n, 3);
-  std::vector<int32_t> coefficients(size_t(n) * 3);
+  Eigen::Map<Eigen::MatrixXf> synthesis(memory.synthesis.data(), n, 3 * Eigen::Index(frames.size()));
+  Eigen::Map<Eigen::MatrixXf> spectrum(memory.spectrum.data(), n, 3);
+  int32_t* coefficients = memory.coefficients.data();
   for (uint32_t r = 0; r < frames.size(); ++r) {
     const uint32_t block = first_block + r;
-    if (!is_block_sent(layout, layout.blocks[block], options.skip)) continue;
-    blocks[block].reconstruct(coefficients.data());
+    if (!is_block_sent(layout, layout.blocks[block], options.skip)) {
+      synthesis.middleCols(3 * r, 3).setZero();
+      continue;
+    }
+    blocks[block].reconstruct(coefficients);
     const double scale = header.step / weights[r];
     uint32_t band = 0;
     for (uint32_t i = 0; i < n; ++i) {
@@ -294,7 +319,11 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
         if (q != 0) band = i + 1;
       }
     }
-    if (band > 0) synthesis.middleCols(3 * r, 3).noalias() = basis.leftCols(band) * spectrum.topRows(band);
+    if (band > 0) {
+      synthesis.middleCols(3 * r, 3).noalias() = basis.leftCols(band) * spectrum.topRows(band);
+    } else {
+      synthesis.middleCols(3 * r, 3).setZero();
+    }
   }
   temporal_inverse(synthesis, uint32_t(frames.size()));
   for (uint32_t r = 0; r < frames.size(); ++r) {
@@ -308,26 +337,50 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg) {
 }
 
 void ProgressiveDecoder::State::update_positions() {
+  if (basis_build) {
+    bases = basis_build->finish();
+    times.basis_s = basis_build->seconds();
+    basis_build.reset();
+  }
   const auto start = std::chrono::steady_clock::now();
   if (positions.empty()) {
-    positions.resize(size_t(header.num_frames) * header.num_vertices * 3);
+    // Huge pages for the ~10 MB of a typical animation (see common/fresh_memory.h). Reserving
+    // 2 MiB more than is used lets the last huge page lie wholly inside the allocation, so only
+    // the part before the first 2 MiB boundary is faulted in small pages.
+    const size_t count = size_t(header.num_frames) * header.num_vertices * 3;
+    positions.reserve(count + (size_t(2) << 20) / sizeof(float));
+    advise_huge_pages(positions.data(), positions.capacity() * sizeof(float));
+    positions.resize(count);
     std::fill(segment_dirty.begin(), segment_dirty.end(), true);
   }
   std::vector<uint32_t> dirty;
+  size_t synthesis_size = 0, spectrum_size = 0;
   for (uint32_t seg = 0; seg < layout.segments.size(); ++seg) {
-    if (segment_dirty[seg]) dirty.push_back(seg);
+    if (!segment_dirty[seg]) continue;
+    dirty.push_back(seg);
     segment_dirty[seg] = false;
+    const CodedSegment& segment = layout.segments[seg];
+    const size_t values = segment.vertices.size() * 3;
+    spectrum_size = std::max(spectrum_size, values);
+    synthesis_size = std::max(synthesis_size, values * layout.cluster_frames[segment.cluster].size());
   }
   // Segments write disjoint vertices of their cluster's frames: they run in parallel.
   int threads = options.threads > 0 ? options.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::min<int>(threads, int(dirty.size()));
+  threads = std::max(1, std::min<int>(threads, int(dirty.size())));
+  if (scratch.size() < size_t(threads)) scratch.resize(size_t(threads));
   std::atomic<size_t> next{0};
-  auto work = [&] {
-    for (size_t k; (k = next.fetch_add(1)) < dirty.size();) reconstruct_segment(dirty[k]);
+  auto work = [&](SynthesisScratch& memory) {
+    // Grown by the thread that uses it, so that the threads fault their memory in in parallel.
+    if (memory.synthesis.size() < synthesis_size) memory.synthesis.resize(synthesis_size);
+    if (memory.spectrum.size() < spectrum_size) {
+      memory.spectrum.resize(spectrum_size);
+      memory.coefficients.resize(spectrum_size);
+    }
+    for (size_t k; (k = next.fetch_add(1)) < dirty.size();) reconstruct_segment(dirty[k], memory);
   };
   std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, std::ref(scratch[size_t(t)]));
+  work(scratch[0]);
   for (auto& t : pool) t.join();
   times.reconstruct_s = seconds_since(start);
 }
