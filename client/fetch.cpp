@@ -17,6 +17,7 @@ double ms_since(Clock::time_point start) {
 
 StatusOr<FetchResult> fetch(const FetchOptions& options) {
   FetchResult result;
+  Animation shown;  // the reconstruction after each payload, as a viewer would draw it
   StreamClient client;
   const std::string where = options.host + ":" + std::to_string(options.port);
   DecoderOptions decoder_options;
@@ -107,6 +108,9 @@ StatusOr<FetchResult> fetch(const FetchOptions& options) {
                                    .with_context("chunk " + std::to_string(event.chunk_index)));
         arrival.significant_fraction = event.significant_fraction;
       }
+      // A viewer redraws from the new reconstruction: time it the same way, so the figure is
+      // "on screen" (the first reconstruct() also waits for the GFT bases).
+      result.decoder.reconstruct(shown);
       result.bytes += event.payload.size();
       arrival.bytes = result.bytes;
       arrival.decoded_ms = ms_since(start);

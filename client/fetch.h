@@ -19,7 +19,8 @@ namespace mocast::client {
 struct ChunkArrival {
   uint32_t index = 0;          // 0 = the base packet
   double arrival_ms = 0;       // since the first Subscribe
-  double decoded_ms = 0;       // since the first Subscribe, after decoding it
+  double decoded_ms = 0;       // since the first Subscribe, once decoded and reconstructed
+                               // (bases rebuilt, every frame ready to draw)
   uint64_t bytes = 0;          // payload bytes received so far, over all connections
   float kg_reported = 0;       // the server's recorded KG error after it (percent)
   float significant_fraction = 0;

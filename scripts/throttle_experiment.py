@@ -9,7 +9,8 @@ the paper's, and a second rate), for each shared sequence, and prints:
 beside the paper's Table 5a, then writes one PNG per sequence of the reported KG error over time.
 
 The OBJ archives are unpacked into <build>/test-data/ (as the test fixture does), never into
-the repository. Encoded files are cached in <build>/experiments/encoded/. Loopback only;
+the repository. Encoded files are cached in <build>/experiments/encoded/ (redone when the
+server binary is newer). Loopback only;
 every wait is bounded.
 
 Usage: /usr/bin/python3 scripts/throttle_experiment.py [--build DIR] [--runs N]
@@ -89,7 +90,14 @@ def encoded_files(build, server_bin, names):
     """Encodes the sequences once (by the server itself, --save) and returns their paths."""
     enc = os.path.join(build, "experiments", "encoded")
     os.makedirs(enc, exist_ok=True)
-    missing = [n for n in names if not os.path.exists(os.path.join(enc, n + ".mocast"))]
+    # A file older than the server binary may be of an older format (or encoder): redo it.
+    def stale(n):
+        path = os.path.join(enc, n + ".mocast")
+        return not os.path.exists(path) or os.path.getmtime(path) < os.path.getmtime(server_bin)
+    missing = [n for n in names if stale(n)]
+    for n in missing:
+        if os.path.exists(os.path.join(enc, n + ".mocast")):
+            os.remove(os.path.join(enc, n + ".mocast"))
     if missing:
         print(f"encoding {', '.join(missing)} (once; cached in {enc})", file=sys.stderr)
         proc, _ = start_server(server_bin, ["--save", enc] + [unpack(build, n) for n in missing], 3600)
