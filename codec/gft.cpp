@@ -21,8 +21,13 @@ Eigen::MatrixXf laplacian(const VertexAdjacency& local) {
 
 // Replaces columns [first, first + m) of `vectors` by the canonical basis of their span.
 void canonicalise_group(Eigen::MatrixXf& vectors, Eigen::Index first, Eigen::Index m) {
+  // Pivoted Gram-Schmidt on the columns of the projector P = U U^T (codec/FORMAT.md), done in
+  // the coordinates of the subspace: column j of P is U c_j with c_j = U^T e_j, every residual
+  // stays in span(U), and U is orthonormal, so the residual norms and the chosen vectors are
+  // those of the n x n computation at O(n m^2) cost and n x m memory (symmetric meshes have
+  // many groups; an n x n double matrix per group was most of their basis time).
   const Eigen::MatrixXd U = vectors.middleCols(first, m).cast<double>();
-  Eigen::MatrixXd residual = U * U.transpose();  // projector onto the subspace, column by column
+  Eigen::MatrixXd residual = U.transpose();  // m x n: the coordinates of P's columns
   for (Eigen::Index k = 0; k < m; ++k) {
     Eigen::Index pivot = 0;
     double best = -1;
@@ -33,9 +38,9 @@ void canonicalise_group(Eigen::MatrixXf& vectors, Eigen::Index first, Eigen::Ind
         pivot = c;
       }
     }
-    Eigen::VectorXd q = residual.col(pivot) / std::sqrt(best);
-    vectors.col(first + k) = q.cast<float>();
-    residual -= q * (q.transpose() * residual);
+    const Eigen::VectorXd a = residual.col(pivot) / std::sqrt(best);
+    vectors.col(first + k) = (U * a).cast<float>();
+    residual -= a * (a.transpose() * residual);
   }
 }
 
