@@ -568,7 +568,7 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
   Transformed t = std::move(best->t);
   t.coded = std::move(prepared.coded);
   t.analysis.features = std::move(prepared.analysis.features);
-  const double step = best->step;
+  double step = best->step;
   Coded coded = std::move(best->coded);
   report.kmeans_segments = report.candidates[report.chosen_candidate].kmeans_segments;
   const Quantised& q = coded.q;
@@ -576,7 +576,16 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
   const std::vector<size_t>& cuts = coded.cuts;
 
   const auto rd_start = Clock::now();
-  MOCAST_ASSIGN_OR_RETURN(std::vector<RdEntry> rd, measure_rd(options.store_vertex_order ? anim : t.coded, coded.draft.file, e, cuts, q.nonzero, options));
+  const Animation& reference = options.store_vertex_order ? anim : t.coded;
+  MOCAST_ASSIGN_OR_RETURN(std::vector<RdEntry> rd, measure_rd(reference, coded.draft.file, e, cuts, q.nonzero, options));
+  // The step search works with quantise()'s error, which the decoder's single-precision
+  // synthesis can exceed in the fourth digit: a target KG is a promise about the decoded
+  // stream, so step down until the decode keeps it (rarely more than once).
+  for (int retry = 0; retry < 8 && options.target_kg > 0 && rd.back().kg_error > options.target_kg; ++retry) {
+    step *= 0.998 * options.target_kg / rd.back().kg_error;
+    coded = code_at(anim, t, options, step);
+    MOCAST_ASSIGN_OR_RETURN(rd, measure_rd(reference, coded.draft.file, e, cuts, q.nonzero, options));
+  }
   Assembled final_file = assemble(anim, options, t, q, coded.chunks, step, rd, report);
   report.rd_s = seconds_since(rd_start);
 
