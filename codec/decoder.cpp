@@ -287,6 +287,35 @@ const std::vector<RdEntry>& ProgressiveDecoder::rd_table() const { return state_
 const DecoderTimes& ProgressiveDecoder::times() const { return state_->times; }
 const std::vector<uint32_t>& ProgressiveDecoder::triangles() const { return state_->output_triangles; }
 
+double ProgressiveDecoder::skipped_energy(const FrameSkip& skip) const {
+  const State& s = *state_;
+  double energy = 0;
+  std::vector<int32_t> coefficients;
+  for (uint32_t seg = 0; seg < s.layout.segments.size(); ++seg) {
+    const uint32_t n = uint32_t(s.layout.segments[seg].vertices.size());
+    const uint32_t ranks = uint32_t(s.layout.cluster_frames[s.layout.segments[seg].cluster].size());
+    const auto& weights = s.rank_weights[s.layout.segments[seg].cluster];
+    const uint32_t first_block = s.first_block_of_segment[seg];
+    Eigen::MatrixXd skipped = Eigen::MatrixXd::Zero(n, 3 * Eigen::Index(ranks));
+    bool any = false;
+    for (uint32_t r = 0; r < ranks; ++r) {
+      const uint32_t b = first_block + r;
+      if (is_block_sent(s.layout, s.layout.blocks[b], skip)) continue;
+      coefficients.resize(size_t(n) * 3);
+      s.blocks[b].reconstruct(coefficients.data());
+      const double scale = s.header.step / weights[r];
+      for (uint32_t i = 0; i < n; ++i) {
+        for (int k = 0; k < 3; ++k) skipped(i, 3 * r + k) = double(coefficients[size_t(i) * 3 + size_t(k)]) * scale;
+      }
+      any = true;
+    }
+    if (!any) continue;
+    temporal_inverse(skipped, ranks);
+    energy += skipped.squaredNorm();
+  }
+  return energy;
+}
+
 void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg, SynthesisScratch& memory) {
   const CodedSegment& segment = layout.segments[seg];
   // Synthesis runs in single precision, like the basis (the output is float anyway).

@@ -79,6 +79,13 @@ class ProgressiveDecoder {
   const std::vector<RdEntry>& rd_table() const;
   const DecoderTimes& times() const;
 
+  // The squared position error that zeroing the blocks a session with `skip` does not receive
+  // adds to the current reconstruction: the energy of their temporal synthesis. The GFT is
+  // orthonormal, so this is computed on the spectra (temporal inverse only; no bases, no
+  // spatial synthesis). Used for the KG a frame-skipping session really gets
+  // (codec/chunk_filter.h, frame_skip_kg_table).
+  double skipped_energy(const FrameSkip& skip) const;
+
   // Triangles in the output vertex numbering (original order when restored).
   const std::vector<uint32_t>& triangles() const;
   // The current reconstruction: name, frame rate, triangles and positions of every frame.

@@ -332,6 +332,7 @@ Assembled assemble(const Animation& anim, const EncodeOptions& options, const Tr
   header.has_vertex_order = options.store_vertex_order;
   header.alpha = float(options.analysis.alpha);
   header.clusters = uint32_t(t.layout.cluster_frames.size());
+  header.signal_energy = t.signal_energy;
 
   StreamMaps maps = t.maps;
   maps.block_top_plane = q.top_plane;

@@ -19,6 +19,7 @@ std::vector<uint8_t> write_meta(const StreamHeader& h) {
   w.u8(h.has_vertex_order ? 1 : 0);
   w.f32(h.alpha);
   w.varint(h.clusters);
+  w.f64(h.signal_energy);
   return w.take();
 }
 
@@ -43,6 +44,10 @@ StatusOr<StreamHeader> read_meta(const uint8_t* data, size_t size) {
   MOCAST_RETURN_IF_ERROR(r.f32(h.alpha, "META alpha"));
   MOCAST_RETURN_IF_ERROR(r.varint_max(v, kMaxFrames, "META cluster count"));
   h.clusters = uint32_t(v);
+  MOCAST_RETURN_IF_ERROR(r.f64(h.signal_energy, "META signal energy"));
+  if (!(h.signal_energy >= 0) || !(h.signal_energy < 1e300)) {
+    return make_error(ErrorCode::kCorrupt, "META: signal energy out of range");
+  }
   if (h.num_vertices == 0 || h.num_frames == 0 || h.chunk_count == 0) {
     return make_error(ErrorCode::kCorrupt, "META: zero vertices, frames or chunks");
   }

@@ -26,6 +26,9 @@ struct StreamHeader {
   // Informational: the analysis settings the encoder used.
   float alpha = 0;
   uint32_t clusters = 0;
+  // ||B - E(B)||^2 of the original (squared position units): the KG error's denominator, so
+  // that the energy a frame-skipping session does not receive can be turned into a KG error.
+  double signal_energy = 0;
 };
 std::vector<uint8_t> write_meta(const StreamHeader& header);
 StatusOr<StreamHeader> read_meta(const uint8_t* data, size_t size);

@@ -52,6 +52,29 @@ std::shared_ptr<const std::vector<uint8_t>> CatalogItem::chunk_payload(uint32_t 
   return slot;
 }
 
+std::shared_ptr<const std::vector<float>> CatalogItem::kg_table(const FrameSkip& skip) const {
+  const std::pair<uint32_t, uint32_t> key{std::max(1u, skip.k1), std::max(1u, skip.k2)};
+  {
+    std::lock_guard lock(cache_mutex_);
+    if (auto it = kg_tables_.find(key); it != kg_tables_.end()) return it->second;
+  }
+  // Built outside the lock, like the payloads.
+  std::vector<float> table;
+  StatusOr<std::vector<float>> measured = frame_skip_kg_table(file_, skip);
+  if (measured.ok()) {
+    table = std::move(measured).value();
+  } else {
+    // The file passed its checks at load, so this is not expected; the file's own column is
+    // then the best there is (a lower bound for a skipping session).
+    for (const RdEntry& r : rd_table_) table.push_back(r.kg_error);
+  }
+  auto shared = std::make_shared<const std::vector<float>>(std::move(table));
+  std::lock_guard lock(cache_mutex_);
+  auto& slot = kg_tables_[key];
+  if (!slot) slot = shared;
+  return slot;
+}
+
 uint64_t CatalogItem::chunk_payload_size(uint32_t chunk, const FrameSkip& skip) const {
   return filter_.payload_size(chunk, skip);
 }

@@ -40,6 +40,10 @@ class CatalogItem {
   // `skip` (ChunkFilter::payload). Filtered payloads are built once per (k1, k2) and kept.
   std::shared_ptr<const std::vector<uint8_t>> chunk_payload(uint32_t chunk, const FrameSkip& skip) const;
   uint64_t chunk_payload_size(uint32_t chunk, const FrameSkip& skip) const;
+  // The KG error after each chunk for a session with `skip` (frame_skip_kg_table; the RDTB
+  // column without skipping): what the server reports and stops at. Computed once per
+  // (k1, k2), on first use (one SPIHT decode of the file), and kept.
+  std::shared_ptr<const std::vector<float>> kg_table(const FrameSkip& skip) const;
 
   // The catalog entry sent to clients.
   wire::CatalogEntry entry() const;
@@ -54,6 +58,7 @@ class CatalogItem {
   ChunkFilter filter_;
   mutable std::mutex cache_mutex_;
   mutable std::map<std::pair<uint32_t, uint32_t>, std::vector<std::shared_ptr<const std::vector<uint8_t>>>> cache_;
+  mutable std::map<std::pair<uint32_t, uint32_t>, std::shared_ptr<const std::vector<float>>> kg_tables_;
 };
 
 class Catalog {

@@ -186,6 +186,7 @@ void Session::on_subscribe(const wire::Subscribe& s) {
   }
   item_ = item;
   skip_ = FrameSkip{std::max(1u, s.k1()), std::max(1u, s.k2())};
+  kg_after_ = item->kg_table(skip_);
   target_kg_ = s.target_kg();
   byte_budget_ = s.byte_budget();
   set_bandwidth(s.bandwidth_bps());
@@ -335,7 +336,7 @@ void Session::pump() {
       base->set_part(part_);
       base->set_part_count(part_count_);
       base->set_data(payload_data_ + offset, length);
-      base->set_kg_after(item_->rd_table()[0].kg_error);
+      base->set_kg_after((*kg_after_)[0]);
     } else {
       wire::Chunk* chunk = message.mutable_chunk();
       chunk->set_index(next_chunk_);
@@ -343,7 +344,7 @@ void Session::pump() {
       chunk->set_part(part_);
       chunk->set_part_count(part_count_);
       chunk->set_data(payload_data_ + offset, length);
-      chunk->set_kg_after(item_->rd_table()[next_chunk_].kg_error);
+      chunk->set_kg_after((*kg_after_)[next_chunk_]);
       chunk->set_significant_fraction(item_->rd_table()[next_chunk_].significant_fraction);
     }
     enqueue(message);
@@ -369,7 +370,7 @@ bool Session::start_next_payload() {
     end_run(wire::EndOfStream::COMPLETE);
     return false;
   }
-  if (quality_armed_ && target_kg_ > 0 && next_chunk_ > 0 && item_->rd_table()[next_chunk_ - 1].kg_error <= target_kg_) {
+  if (quality_armed_ && target_kg_ > 0 && next_chunk_ > 0 && (*kg_after_)[next_chunk_ - 1] <= target_kg_) {
     end_run(wire::EndOfStream::QUALITY_REACHED);
     return false;
   }

@@ -103,6 +103,7 @@ class Session : public std::enable_shared_from_this<Session> {
   // Subscription and current run.
   const CatalogItem* item_ = nullptr;
   FrameSkip skip_;
+  std::shared_ptr<const std::vector<float>> kg_after_;  // per chunk, for skip_ (CatalogItem::kg_table)
   double target_kg_ = 0;
   uint64_t byte_budget_ = 0;
   uint64_t bandwidth_bps_ = 0;

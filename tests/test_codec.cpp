@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 #include <cstring>
 
+#include "codec/chunk_filter.h"
 #include "codec/container.h"
 #include "codec/decoder.h"
 #include "codec/encoder.h"
@@ -429,4 +430,28 @@ TEST_CASE("automatic K and S code no worse than each candidate alone, determinis
   auto again = encode_animation(small_sample(), o);
   REQUIRE(again.ok());
   CHECK(*again == *automatic);
+}
+
+TEST_CASE("the KG of a frame-skipping session is what it decodes to", "[codec][skip]") {
+  const auto& file = small_file();
+  const auto full_table = describe_stream(file.data(), file.size())->rd_table;
+  for (const FrameSkip skip : {FrameSkip{2, 4}, FrameSkip{4, 8}, FrameSkip{1, 2}}) {
+    auto table = frame_skip_kg_table(file, skip);
+    REQUIRE(table.ok());
+    REQUIRE(table->size() == full_table.size());
+    for (uint32_t c = 0; c < table->size(); ++c) {
+      DecodeLimits limits;
+      limits.max_chunks = c + 1;
+      limits.options.skip = skip;
+      auto decoded = decode_file(file, limits);
+      REQUIRE(decoded.ok());
+      const double truth = kg_error(small_sample(), *decoded);
+      INFO("k1 " << skip.k1 << " k2 " << skip.k2 << " chunk " << c << ": table " << (*table)[c] << ", decoded " << truth);
+      REQUIRE((*table)[c] >= full_table[c].kg_error);
+      REQUIRE((*table)[c] == Approx(truth).epsilon(0.05));
+    }
+  }
+  auto unskipped = frame_skip_kg_table(file, FrameSkip{});
+  REQUIRE(unskipped.ok());
+  for (uint32_t c = 0; c < unskipped->size(); ++c) REQUIRE((*unskipped)[c] == full_table[c].kg_error);
 }

@@ -377,6 +377,13 @@ TEST_CASE("k1/k2 send fewer bytes and the client fills the skipped frames", "[st
     CHECK(energy > 0);
   }
   CHECK(kg_error(sample(), streamed) < 10.0);
+  // The server reports the KG this session has, frame skipping included, not the file's.
+  auto table = frame_skip_kg_table(sample_file(), FrameSkip{2, 4});
+  REQUIRE(table.ok());
+  REQUIRE(r->arrivals.size() == table->size());
+  for (const auto& arrival : r->arrivals) CHECK(arrival.kg_reported == (*table)[arrival.index]);
+  CHECK(r->arrivals.back().kg_reported == Approx(kg_error(sample(), streamed)).epsilon(0.05));
+  CHECK(r->arrivals.back().kg_reported > item().rd_table().back().kg_error);
 }
 
 TEST_CASE("a bandwidth cap holds within 25 percent over about two seconds", "[streaming][slow]") {

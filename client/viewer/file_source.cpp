@@ -59,8 +59,8 @@ uint32_t FileSource::payload_count() const {
 
 uint64_t FileSource::payload_size(uint32_t i) const {
   if (i == 0) return index_.base_end;
-  if (filter_ && filter_needed() && index_.file_bytes <= file_.size()) {
-    return filter_->payload_size(i, FrameSkip{settings_.k1, settings_.k2});
+  if (filter_needed() && skipping_ready() && index_.file_bytes <= file_.size()) {
+    return skipping_->filter.payload_size(i, skipping_->skip);
   }
   const SectionEntry& e = index_.sections[index_.chunk_sections[i]];
   return std::min<uint64_t>(e.length, file_.size() - e.offset);
@@ -68,8 +68,8 @@ uint64_t FileSource::payload_size(uint32_t i) const {
 
 std::vector<uint8_t> FileSource::payload(uint32_t i) const {
   if (i == 0) return {file_.begin(), file_.begin() + ptrdiff_t(index_.base_end)};
-  if (filter_ && filter_needed() && index_.file_bytes <= file_.size()) {
-    return filter_->payload(file_, i, FrameSkip{settings_.k1, settings_.k2});
+  if (filter_needed() && skipping_ready() && index_.file_bytes <= file_.size()) {
+    return skipping_->filter.payload(file_, i, skipping_->skip);
   }
   const SectionEntry& e = index_.sections[index_.chunk_sections[i]];
   const uint64_t end = std::min<uint64_t>(e.offset + e.length, file_.size());
@@ -92,16 +92,17 @@ std::vector<SourceEvent> FileSource::poll() {
     polled_ = true;
     last_time_ = clock_();
   }
-  if (filter_needed() && !filter_ && !filter_error_) {
-    if (filter_job_.valid() && filter_job_.wait_for(std::chrono::seconds(0)) == std::future_status::ready) {
-      StatusOr<ChunkFilter> built = filter_job_.get();
+  if (filter_needed() && !skipping_ready() && !filter_error_) {
+    if (skipping_job_.valid() && skipping_job_.wait_for(std::chrono::seconds(0)) == std::future_status::ready) {
+      StatusOr<SkipPreparation> built = skipping_job_.get();
       if (built.ok()) {
-        filter_ = std::make_shared<const ChunkFilter>(std::move(built).value());
+        skipping_ = std::make_shared<const SkipPreparation>(std::move(built).value());
       } else {
         filter_error_ = built.status();
       }
     }
-    if (!filter_ && !filter_error_) {
+    if (!skipping_ready() && !filter_error_ && !skipping_job_.valid()) start_skipping_job();  // k1/k2 changed meanwhile
+    if (!skipping_ready() && !filter_error_) {
       last_time_ = clock_();  // the link waits for the filter like a server preparing it
       return events;
     }
@@ -141,7 +142,7 @@ std::vector<SourceEvent> FileSource::poll() {
     e.kind = next_ == 0 ? SourceEvent::Kind::kBase : SourceEvent::Kind::kChunk;
     e.chunk_index = next_;
     e.payload = payload(next_);
-    e.kg_after = rd_[next_].kg_error;
+    e.kg_after = filter_needed() ? skipping_->kg_after[next_] : rd_[next_].kg_error;
     delivered_bytes_ += size;
     ++next_;
     events.push_back(std::move(e));
@@ -207,16 +208,24 @@ void FileSource::restart(uint32_t k1, uint32_t k2) {
   stop_requested_ = false;
   end_pending_ = false;
   last_time_ = clock_();
-  if (filter_needed() && !filter_ && !filter_job_.valid() && !filter_error_) {
-    // The filter reads and CRC-checks every chunk of the file: off this thread.
-    const std::vector<uint8_t>* file = &file_;
-    filter_job_ = std::async(std::launch::async, [file] { return ChunkFilter::build(*file); });
-  }
+  if (filter_needed() && !skipping_ready() && !skipping_job_.valid() && !filter_error_) start_skipping_job();
+}
+
+void FileSource::start_skipping_job() {
+  // The filter reads and CRC-checks every chunk, the KG table decodes the SPIHT data: off this
+  // thread, as a server prepares them.
+  const std::vector<uint8_t>* file = &file_;
+  const FrameSkip skip{settings_.k1, settings_.k2};
+  skipping_job_ = std::async(std::launch::async, [file, skip]() -> StatusOr<SkipPreparation> {
+    MOCAST_ASSIGN_OR_RETURN(ChunkFilter filter, ChunkFilter::build(*file));
+    MOCAST_ASSIGN_OR_RETURN(std::vector<float> kg_after, frame_skip_kg_table(*file, skip));
+    return SkipPreparation{skip, std::move(filter), std::move(kg_after)};
+  });
 }
 
 std::string FileSource::description() const {
   std::string d = "file " + label_;
-  if (filter_needed() && !filter_ && !filter_error_) d += " (preparing frame skipping)";
+  if (filter_needed() && !skipping_ready() && !filter_error_) d += " (preparing frame skipping)";
   return d;
 }
 

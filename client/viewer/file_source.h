@@ -54,6 +54,11 @@ class FileSource : public StreamSource {
   // Moves simulated time forward to now, adding link credit while the stream runs.
   void advance_clock();
   bool filter_needed() const { return settings_.k1 > 1 || settings_.k2 > 1; }
+  // The filter and the KG table are ready for the current k1/k2.
+  bool skipping_ready() const {
+    return skipping_ && skipping_->skip.k1 == settings_.k1 && skipping_->skip.k2 == settings_.k2;
+  }
+  void start_skipping_job();
   // Payloads present in the file: all chunks, or those starting before a cut-short end.
   uint32_t payload_count() const;
 
@@ -75,9 +80,15 @@ class FileSource : public StreamSource {
   bool polled_ = false;
   uint64_t delivered_bytes_ = 0;  // whole payloads handed out, over all restarts
 
-  // Frame skipping: the filter and the future that builds it.
-  std::shared_ptr<const ChunkFilter> filter_;
-  std::future<StatusOr<ChunkFilter>> filter_job_;
+  // Frame skipping: the filter, the KG a session with these k1/k2 has after each chunk
+  // (frame_skip_kg_table), and the future that prepares them.
+  struct SkipPreparation {
+    FrameSkip skip;
+    ChunkFilter filter;
+    std::vector<float> kg_after;
+  };
+  std::shared_ptr<const SkipPreparation> skipping_;
+  std::future<StatusOr<SkipPreparation>> skipping_job_;
   std::optional<Status> filter_error_;
 };
 
