@@ -323,7 +323,9 @@ TEST_CASE("malformed chunk lanes are rejected with specific errors", "[codec][re
   REQUIRE(index->chunk_sections.size() >= 2);
   const SectionEntry& entry = index->sections[index->chunk_sections[1]];
   const uint8_t* original = file.data() + entry.offset;
-  auto units = describe_stream(file.data(), file.size())->layout.units().size();
+  auto description = describe_stream(file.data(), file.size());
+  REQUIRE(description.ok());
+  const auto units = description->layout.units().size();
   auto header = read_chunk_header(original, size_t(entry.length), units);
   REQUIRE(header.ok());
   // The chunk's lanes, to rebuild variants of it. Variants are marked filtered (for k1 = 2,
@@ -434,7 +436,9 @@ TEST_CASE("automatic K and S code no worse than each candidate alone, determinis
 
 TEST_CASE("the KG of a frame-skipping session is what it decodes to", "[codec][skip]") {
   const auto& file = small_file();
-  const auto full_table = describe_stream(file.data(), file.size())->rd_table;
+  auto description = describe_stream(file.data(), file.size());
+  REQUIRE(description.ok());
+  const auto full_table = description->rd_table;
   for (const FrameSkip skip : {FrameSkip{2, 4}, FrameSkip{4, 8}, FrameSkip{1, 2}}) {
     auto table = frame_skip_kg_table(file, skip);
     REQUIRE(table.ok());
