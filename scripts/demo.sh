@@ -35,8 +35,8 @@ echo "server at $address"
 echo "== stream the whole sequence at 4.49 Mbit/s"
 "$build_dir/client/mocast-fetch" "$address" creature --bandwidth 4.49M --out "$out/streamed.pc2" \
   --log "$out/arrivals.csv" --original sample:
-echo "== stream again, stopping at KG 0.5 % with k1=2 k2=4 frame skipping"
-"$build_dir/client/mocast-fetch" "$address" creature --bandwidth 4.49M --target-kg 0.5 --k1 2 --k2 4 \
+echo "== stream again with k1=2 k2=4 frame skipping, stopping at KG 1 % (the server counts the skipped frames in the KG it reports)"
+"$build_dir/client/mocast-fetch" "$address" creature --bandwidth 4.49M --target-kg 1 --k1 2 --k2 4 \
   --out "$out/skipped.pc2" --original sample:
 
 kill "$server"
