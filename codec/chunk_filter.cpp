@@ -83,8 +83,8 @@ ChunkHeader ChunkFilter::filtered_header(const ChunkHeader& original, const Fram
   h.first_unit = original.first_unit;
   h.unit_count = original.unit_count;
   h.flags = kChunkFiltered;
-  h.k1 = std::max(1u, skip.k1);
-  h.k2 = std::max(1u, skip.k2);
+  h.k1 = temporal_spacing(skip.k1);  // what is served: sessions with the same spacings share it
+  h.k2 = temporal_spacing(skip.k2);
   return h;
 }
 

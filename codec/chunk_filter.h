@@ -42,7 +42,9 @@ class ChunkFilter {
   // with frame skipping `skip`. `file` must be the file build() saw (asserted by size).
   // - Without active skipping, or when no lane the session skips has bytes in this chunk, it
   //   is the file's own CHNK bytes, which the decoder checks against the index CRC.
-  // - Otherwise a ChunkHeader with kChunkFiltered, k1, k2 (each at least 1) and the same
+  // - Otherwise a ChunkHeader with kChunkFiltered, the spacings temporal_spacing(k1),
+  //   temporal_spacing(k2) (so sessions whose k round to the same spacings get the same bytes)
+  //   and the same
   //   first_unit / unit_count, with the lanes that are not is_lane_sent emptied.
   // A ProgressiveDecoder opened with DecoderOptions::skip == `skip` decodes either form.
   std::vector<uint8_t> payload(const std::vector<uint8_t>& file, uint32_t chunk, const FrameSkip& skip) const;

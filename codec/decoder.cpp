@@ -194,7 +194,10 @@ Status ProgressiveDecoder::State::decode_chunk_payload(const uint8_t* payload, s
                                                ", expected " + std::to_string(next_unit));
   }
   const bool filtered = chunk.flags & kChunkFiltered;
-  if (filtered && (chunk.k1 != std::max(1u, options.skip.k1) || chunk.k2 != std::max(1u, options.skip.k2))) {
+  // A filter records the spacings it served (k rounded down to a power of two): k1 = 3 and
+  // k1 = 2 receive the same chunks.
+  if (filtered && (temporal_spacing(chunk.k1) != temporal_spacing(options.skip.k1) ||
+                   temporal_spacing(chunk.k2) != temporal_spacing(options.skip.k2))) {
     return make_error(ErrorCode::kInvalid, "chunk filtered for k1=" + std::to_string(chunk.k1) + " k2=" +
                                                std::to_string(chunk.k2) + " but the decoder was opened for k1=" +
                                                std::to_string(options.skip.k1) + " k2=" + std::to_string(options.skip.k2));

@@ -37,7 +37,7 @@ StatusOr<std::unique_ptr<CatalogItem>> CatalogItem::make(std::string name, std::
 }
 
 std::shared_ptr<const std::vector<uint8_t>> CatalogItem::chunk_payload(uint32_t chunk, const FrameSkip& skip) const {
-  const std::pair<uint32_t, uint32_t> key{std::max(1u, skip.k1), std::max(1u, skip.k2)};
+  const auto key = spacing_key(skip);
   {
     std::lock_guard lock(cache_mutex_);
     auto& slots = cache_[key];
@@ -53,7 +53,7 @@ std::shared_ptr<const std::vector<uint8_t>> CatalogItem::chunk_payload(uint32_t 
 }
 
 std::shared_ptr<const std::vector<float>> CatalogItem::kg_table(const FrameSkip& skip) const {
-  const std::pair<uint32_t, uint32_t> key{std::max(1u, skip.k1), std::max(1u, skip.k2)};
+  const auto key = spacing_key(skip);
   {
     std::lock_guard lock(cache_mutex_);
     if (auto it = kg_tables_.find(key); it != kg_tables_.end()) return it->second;

@@ -37,13 +37,19 @@ class CatalogItem {
   uint64_t base_bytes() const { return index_.base_end; }
 
   // Payload of refinement chunk `chunk` (1 <= chunk < chunk_count()) for frame skipping
-  // `skip` (ChunkFilter::payload). Filtered payloads are built once per (k1, k2) and kept.
+  // `skip` (ChunkFilter::payload). Filtered payloads are built once per spacing pair and kept.
   std::shared_ptr<const std::vector<uint8_t>> chunk_payload(uint32_t chunk, const FrameSkip& skip) const;
   uint64_t chunk_payload_size(uint32_t chunk, const FrameSkip& skip) const;
   // The KG error after each chunk for a session with `skip` (frame_skip_kg_table; the RDTB
   // column without skipping): what the server reports and stops at. Computed once per
-  // (k1, k2), on first use (one SPIHT decode of the file), and kept.
+  // spacing pair, on first use (one SPIHT decode of the file), and kept.
   std::shared_ptr<const std::vector<float>> kg_table(const FrameSkip& skip) const;
+
+  // Caches are keyed by the spacings served, not by the k a client sent: at most 8 x 8 keys,
+  // however many different k1/k2 clients ask for.
+  static std::pair<uint32_t, uint32_t> spacing_key(const FrameSkip& skip) {
+    return {temporal_spacing(skip.k1), temporal_spacing(skip.k2)};
+  }
 
   // The catalog entry sent to clients.
   wire::CatalogEntry entry() const;

@@ -386,6 +386,25 @@ TEST_CASE("k1/k2 send fewer bytes and the client fills the skipped frames", "[st
   CHECK(r->arrivals.back().kg_reported > item().rd_table().back().kg_error);
 }
 
+TEST_CASE("k that round to the same spacings share the server's filtered chunks", "[streaming]") {
+  // k1 = 3, k2 = 5 are served as spacings 2 and 4: the same bytes as k1 = 2, k2 = 4, and a
+  // decoder opened with 3 / 5 accepts them.
+  server::Server srv(catalog(), quiet_options());
+  REQUIRE(srv.start().ok());
+  client::FetchOptions o = fetch_options(srv.port());
+  o.settings.k1 = 3;
+  o.settings.k2 = 5;
+  auto r = client::fetch(o);
+  INFO((r.ok() ? "ok" : r.status().to_string()));
+  REQUIRE(r.ok());
+  CHECK(r->reason == wire::EndOfStream::COMPLETE);
+  CHECK(same_positions(reconstruct(*r), local_decode(FrameSkip{2, 4})));
+  for (uint32_t c = 1; c < item().chunk_count(); ++c) {
+    CHECK(item().chunk_payload(c, FrameSkip{3, 5}) == item().chunk_payload(c, FrameSkip{2, 4}));
+  }
+  CHECK(item().kg_table(FrameSkip{3, 5}) == item().kg_table(FrameSkip{2, 4}));
+}
+
 TEST_CASE("a bandwidth cap holds within 25 percent over about two seconds", "[streaming][slow]") {
   server::Server srv(catalog(), quiet_options());
   REQUIRE(srv.start().ok());
