@@ -36,6 +36,12 @@ StatusOr<ChunkFilter> ChunkFilter::build(const std::vector<uint8_t>& file) {
 }
 
 StatusOr<std::vector<float>> frame_skip_kg_table(const std::vector<uint8_t>& file, const FrameSkip& skip) {
+  if (!skip.active()) {
+    MOCAST_ASSIGN_OR_RETURN(StreamDescription description, describe_stream(file.data(), file.size()));
+    std::vector<float> table;
+    for (const RdEntry& r : description.rd_table) table.push_back(r.kg_error);
+    return table;
+  }
   ProgressiveDecoder decoder;
   DecoderOptions options;
   options.threads = 1;                    // the bases are never waited for here
@@ -50,11 +56,7 @@ StatusOr<std::vector<float>> frame_skip_kg_table(const std::vector<uint8_t>& fil
       MOCAST_RETURN_IF_ERROR(decoder.add_chunk(file.data() + e.offset, size_t(e.length)));
     }
     const double kg = decoder.rd_table()[c].kg_error;
-    if (!skip.active() || !(signal > 0)) {
-      table.push_back(float(kg));
-      continue;
-    }
-    table.push_back(float(std::sqrt(kg * kg + 1e4 * decoder.skipped_energy(skip) / signal)));
+    table.push_back(signal > 0 ? float(std::sqrt(kg * kg + 1e4 * decoder.skipped_energy(skip) / signal)) : float(kg));
   }
   return table;
 }
