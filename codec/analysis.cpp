@@ -619,16 +619,9 @@ std::vector<int> segment_candidates(uint32_t num_vertices) {
 }
 
 StatusOr<AnalysisResult> analyze(const Animation& anim, const AnalysisOptions& options) {
-  MOCAST_RETURN_IF_ERROR(validate_status(anim));
-  MOCAST_RETURN_IF_ERROR(check_options(anim, options));
   const auto t_start = Clock::now();
-  WorkerPool pool(options.threads);
-  AnalysisResult r;
-  const auto t0 = Clock::now();
-  r.features = features_impl(anim, options.lambda, pool);
-  r.times.features_s = seconds_since(t0);
-  cluster_frames_impl(options, r, pool);
-  segment_clusters_impl(anim, options, r, pool);
+  MOCAST_ASSIGN_OR_RETURN(AnalysisResult r, analyze_temporal(anim, options));
+  MOCAST_RETURN_IF_ERROR(segment_clusters(anim, options, r));
   r.times.total_s = seconds_since(t_start);
   return r;
 }
