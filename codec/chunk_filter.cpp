@@ -9,9 +9,13 @@
 namespace mocast {
 
 StatusOr<ChunkFilter> ChunkFilter::build(const std::vector<uint8_t>& file) {
+  MOCAST_ASSIGN_OR_RETURN(const StreamDescription description, describe_stream(file.data(), file.size()));
+  return build(file, description);
+}
+
+StatusOr<ChunkFilter> ChunkFilter::build(const std::vector<uint8_t>& file, const StreamDescription& description) {
   ChunkFilter filter;
   filter.file_bytes_ = file.size();
-  MOCAST_ASSIGN_OR_RETURN(StreamDescription description, describe_stream(file.data(), file.size()));
   const ContainerIndex& index = description.index;
   const uint64_t total_units = description.layout.units().size();
   filter.chunks_.resize(index.chunk_sections.size());

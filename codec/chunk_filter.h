@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "codec/decoder.h"
 #include "codec/stream_header.h"
 #include "codec/stream_layout.h"
 #include "common/status.h"
@@ -34,6 +35,8 @@ class ChunkFilter {
   // bytes are fine, errors come back as Status) and checks every refinement chunk's CRC and
   // lane table.
   static StatusOr<ChunkFilter> build(const std::vector<uint8_t>& file);
+  // The same, for a caller that has already described the file (describe_stream(file)).
+  static StatusOr<ChunkFilter> build(const std::vector<uint8_t>& file, const StreamDescription& description);
 
   // CHNK sections of the file, the base chunk (index 0) included.
   uint32_t chunk_count() const { return uint32_t(chunks_.size()); }

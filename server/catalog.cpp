@@ -16,23 +16,18 @@ StatusOr<std::unique_ptr<CatalogItem>> CatalogItem::make(std::string name, std::
   item->name_ = std::move(name);
   item->file_ = std::move(file);
   const std::vector<uint8_t>& f = item->file_;
-  MOCAST_ASSIGN_OR_RETURN(item->index_, read_container_index(f.data(), f.size()));
-  if (item->index_.file_bytes > f.size()) {
+  // describe_stream checks the index, the base sections' CRCs and that META, MAPS and RDTB
+  // agree; the filter then checks every chunk's CRC and lane table: a damaged file is refused
+  // before anyone is served.
+  MOCAST_ASSIGN_OR_RETURN(StreamDescription description, describe_stream(f.data(), f.size()));
+  if (description.index.file_bytes > f.size()) {
     return make_error(ErrorCode::kTruncated, "file has " + std::to_string(f.size()) + " bytes, its index says " +
-                                                 std::to_string(item->index_.file_bytes));
+                                                 std::to_string(description.index.file_bytes));
   }
-  const SectionEntry* meta = item->index_.find(kSectionMeta);
-  const SectionEntry* rd = item->index_.find(kSectionRdTable);
-  if (!meta || !rd) return make_error(ErrorCode::kCorrupt, "no META or RDTB section");
-  MOCAST_ASSIGN_OR_RETURN(item->header_, read_meta(f.data() + meta->offset, size_t(meta->length)));
-  MOCAST_ASSIGN_OR_RETURN(item->rd_table_,
-                          read_rd_table(f.data() + rd->offset, size_t(rd->length), item->header_.chunk_count));
-  if (item->rd_table_.size() != item->index_.chunk_sections.size()) {
-    return make_error(ErrorCode::kCorrupt, "RD table rows do not match the chunk count");
-  }
-  // The filter checks every chunk's CRC and lane table: a damaged file is refused before anyone
-  // is served.
-  MOCAST_ASSIGN_OR_RETURN(item->filter_, ChunkFilter::build(f));
+  MOCAST_ASSIGN_OR_RETURN(item->filter_, ChunkFilter::build(f, description));
+  item->index_ = std::move(description.index);
+  item->header_ = std::move(description.header);
+  item->rd_table_ = std::move(description.rd_table);
   return item;
 }
 

@@ -24,8 +24,8 @@ namespace mocast::server {
 
 class CatalogItem {
  public:
-  // Checks the container (index, META, RDTB) and builds the chunk filter (chunk CRCs and lane
-  // tables; no decoding).
+  // Checks the container (describe_stream: index, base sections, META/MAPS/RDTB) and builds
+  // the chunk filter (chunk CRCs and lane tables; no decoding).
   static StatusOr<std::unique_ptr<CatalogItem>> make(std::string name, std::vector<uint8_t> file);
 
   const std::string& name() const { return name_; }

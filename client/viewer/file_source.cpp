@@ -18,26 +18,13 @@ StatusOr<std::unique_ptr<FileSource>> FileSource::open(std::vector<uint8_t> file
                                                        const SourceSettings& settings, Clock clock) {
   std::unique_ptr<FileSource> s(new FileSource());
   s->label_ = std::move(label);
-  MOCAST_ASSIGN_OR_RETURN(s->index_, read_container_index(file.data(), file.size()));
-  const ContainerIndex& index = s->index_;
-  // The base packet is the one part a viewer cannot do without; a file cut inside a refinement
-  // chunk is still a valid (coarser) stream.
-  if (file.size() < index.base_end) {
-    return make_error(ErrorCode::kTruncated, s->label_ + ": the file ends inside the base packet (" +
-                                                 std::to_string(file.size()) + " of " +
-                                                 std::to_string(index.base_end) + " bytes)");
-  }
-  const SectionEntry* meta = index.find(kSectionMeta);
-  const SectionEntry* rd = index.find(kSectionRdTable);
-  if (meta == nullptr || rd == nullptr) return make_error(ErrorCode::kParse, s->label_ + ": no META or RDTB section");
-  MOCAST_RETURN_IF_ERROR(check_section(file.data(), file.size(), *meta).with_context(s->label_));
-  MOCAST_RETURN_IF_ERROR(check_section(file.data(), file.size(), *rd).with_context(s->label_));
-  MOCAST_ASSIGN_OR_RETURN(s->header_, read_meta(file.data() + meta->offset, size_t(meta->length)));
-  MOCAST_ASSIGN_OR_RETURN(s->rd_, read_rd_table(file.data() + rd->offset, size_t(rd->length), s->header_.chunk_count));
-  if (index.chunk_sections.size() != s->header_.chunk_count || s->rd_.size() != s->header_.chunk_count ||
-      s->header_.chunk_count == 0) {
-    return make_error(ErrorCode::kCorrupt, s->label_ + ": chunk count of META, RDTB and the index disagree");
-  }
+  // The base packet is the one part a viewer cannot do without (describe_stream refuses a file
+  // that ends inside it); a file cut inside a refinement chunk is still a valid, coarser stream.
+  StatusOr<StreamDescription> description = describe_stream(file.data(), file.size());
+  if (!description.ok()) return description.status().with_context(s->label_);
+  s->index_ = std::move(description->index);
+  s->header_ = std::move(description->header);
+  s->rd_ = std::move(description->rd_table);
   s->file_ = std::move(file);
   s->settings_ = settings;
   s->clock_ = clock ? std::move(clock) : Clock(steady_seconds);
