@@ -1,5 +1,5 @@
 # mocast_client_lib: protocol client and progressive fetch (no GL; the viewer builds on it).
-add_library(mocast_client_lib STATIC stream_client.cpp fetch.cpp)
+add_library(mocast_client_lib STATIC protocol.cpp stream_client.cpp async_session.cpp fetch.cpp)
 target_link_libraries(mocast_client_lib PUBLIC mocast_proto mocast_codec mocast_common Boost::headers Threads::Threads)
 
 add_executable(mocast-fetch fetch_main.cpp)

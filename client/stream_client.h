@@ -1,7 +1,8 @@
-// Client side of the mocast protocol (proto/mocast.proto), without decoding and without GL:
+// Blocking client of the mocast protocol (client/protocol.h), without decoding and without GL:
 // connects, shakes hands, lists the catalog, subscribes, sends Stop / Continue /
 // UpdateSettings, and hands out whole payloads (the base packet, each chunk) as events once
-// all their parts are in.
+// all their parts are in. client/async_session.h is the same protocol for many sessions on
+// one Boost.Asio io_context.
 //
 // Poll-driven and single-threaded so that a program owning its loop (the viewer: drain the
 // network, decode, draw) calls next_event() with a zero or small timeout each frame, and a
@@ -15,37 +16,13 @@
 #include <string>
 #include <vector>
 
+#include "client/protocol.h"
 #include "common/status.h"
 #include "proto/mocast.pb.h"
 
 namespace mocast::client {
 
 using namespace std::chrono_literals;
-
-// A session's settings (Subscribe). 0 disables a limit; k <= 1 disables frame skipping.
-struct StreamSettings {
-  double target_kg = 0;
-  uint64_t byte_budget = 0;
-  uint32_t k1 = 1, k2 = 1;
-  uint64_t bandwidth_bps = 0;
-};
-
-struct StreamEvent {
-  enum class Kind {
-    kNone,   // the timeout passed with nothing complete
-    kBase,   // payload = the whole base packet
-    kChunk,  // payload = the whole chunk `chunk_index`
-    kEnd,    // end of a run of the stream
-    kError,  // a non-fatal server error (fatal ones come back as a Status)
-  };
-  Kind kind = Kind::kNone;
-  uint32_t chunk_index = 0;  // 0 for the base
-  std::vector<uint8_t> payload;
-  float kg_after = 0;        // recorded KG error after this payload (server's RD table)
-  float significant_fraction = 0;
-  wire::EndOfStream end;
-  wire::Error error;
-};
 
 // "host:port" -> (host, port); kUsage when it does not parse. "[::1]:5000" is accepted.
 StatusOr<std::pair<std::string, uint16_t>> parse_host_port(const std::string& text);

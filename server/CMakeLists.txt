@@ -13,4 +13,4 @@ target_link_libraries(mocast-server PRIVATE mocast_server_lib CLI11::CLI11)
 
 # The load benchmark (a program that prints figures; scripts/load_bench.py drives it).
 add_executable(mocast-load-bench load_bench.cpp)
-target_link_libraries(mocast-load-bench PRIVATE mocast_proto CLI11::CLI11 Boost::headers Threads::Threads)
+target_link_libraries(mocast-load-bench PRIVATE mocast_client_lib CLI11::CLI11)

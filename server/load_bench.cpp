@@ -1,123 +1,184 @@
-// mocast-load-bench: many concurrent throttled clients against a running mocast-server on
-// loopback, for a bounded time. Each client connects, subscribes with its own bandwidth cap,
-// counts the payload bytes until EndOfStream, records the achieved rate, and subscribes again
-// on the same connection until the time is up. Prints sessions completed, aggregate
-// throughput and how far each session's achieved rate is from its cap. It does not decode
-// (the point is the server); scripts/load_bench.py adds the server's CPU and memory.
+// mocast-load-bench: many concurrent throttled sessions against a running mocast-server, for a
+// bounded time, through the client library's AsyncSession (client/async_session.h). Each
+// session connects, subscribes with its own bandwidth cap, counts the payload bytes until
+// EndOfStream, records achieved / cap, and subscribes again on the same connection until the
+// time is up. Prints sessions completed, failures, aggregate throughput, the achieved/cap
+// distribution and the generator's own CPU and memory (so a reader can see it was not the
+// bottleneck); scripts/load_bench.py adds the server's CPU and memory. It does not decode.
+#include <sys/resource.h>
+
 #include <algorithm>
-#include <array>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
-#include <functional>
+#include <cstdlib>
+#include <cstring>
+#include <map>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
-#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange without it under C++20
-#include <boost/asio.hpp>
 #include <CLI/CLI.hpp>
 
-#include "proto/framing.h"
-#include "proto/mocast.pb.h"
+#include "client/async_session.h"
 #include "proto/rate.h"
 
 namespace asio = boost::asio;
 using asio::ip::tcp;
 using boost::system::error_code;
 using Clock = std::chrono::steady_clock;
+using mocast::client::AsyncSession;
+using mocast::client::StreamEvent;
 
 namespace {
 
+// What one io thread's sessions add up to (each thread has its own: no locks).
 struct Totals {
-  int clients_active = 0;
-  std::function<void()> all_done;  // called when the last client has finished
   uint64_t sessions_completed = 0;
   uint64_t sessions_failed = 0;
+  uint64_t connect_failed = 0;
+  uint64_t unfinished = 0;  // still streaming when the hard stop came
   uint64_t payload_bytes = 0;
   std::vector<double> rate_ratio;  // achieved / cap of each completed session
+  std::map<std::string, uint64_t> errors;  // message -> count
+  int finished_clients = 0;
+};
+
+// Sessions connected right now and at most, over all threads.
+std::atomic<int> g_connected{0}, g_peak_connected{0};
+
+struct Config {
+  tcp::endpoint server;
+  std::string name;
+  Clock::time_point end;
+  std::chrono::milliseconds connect_timeout{10000};
+  std::vector<asio::ip::address> sources;  // empty: the OS picks the source address
+};
+
+// One thread: an io_context, its clients, and the connects it lets run at once.
+struct Worker {
+  asio::io_context io;
+  Totals totals;
+  int clients = 0;
+  int pending_connects = 0;
+  int max_pending_connects = 64;  // the listen backlog overflows (SYN retries, 1 s each) beyond
+  std::vector<std::function<void()>> waiting;  // clients whose connect has not started yet
+  void connect_more() {
+    while (pending_connects < max_pending_connects && !waiting.empty()) {
+      auto start = std::move(waiting.back());
+      waiting.pop_back();
+      ++pending_connects;
+      start();
+    }
+  }
 };
 
 class BenchClient : public std::enable_shared_from_this<BenchClient> {
  public:
-  BenchClient(asio::io_context& io, tcp::endpoint server, std::string name, uint64_t cap, Clock::time_point end,
-              Totals& totals)
-      : socket_(io), server_(server), name_(std::move(name)), cap_(cap), end_(end), totals_(totals) {}
+  BenchClient(Worker& worker, const Config& config, uint64_t cap, size_t index)
+      : worker_(worker), config_(config), cap_(cap), index_(index) {}
 
   void start() {
-    socket_.async_connect(server_, [self = shared_from_this()](error_code ec) {
-      if (ec) return self->fail();
-      self->socket_.set_option(tcp::no_delay(true), ec);
-      mocast::wire::ClientMessage hello;
-      hello.mutable_hello()->set_protocol_version(mocast::wire::kProtocolVersion);
-      self->send(hello);
-      self->subscribe();
-      self->read_header();
-    });
+    mocast::client::AsyncOptions options;
+    options.keep_payloads = false;  // counts bytes only: the point is the server
+    options.read_bytes = 4096;
+    options.connect_timeout = config_.connect_timeout;
+    options.software = "mocast-load-bench";
+    if (!config_.sources.empty()) options.local_address = config_.sources[index_ % config_.sources.size()];
+    mocast::client::AsyncSession::Handlers h;
+    auto self = shared_from_this();
+    h.on_connected = [self](const mocast::Status& s) { self->on_connected(s); };
+    h.on_event = [self](StreamEvent& e) { self->on_event(e); };
+    h.on_closed = [self](const mocast::Status& s) { self->on_closed(s); };
+    session_ = AsyncSession::create(worker_.io.get_executor(), options, std::move(h));
+    session_->connect(config_.server);
+  }
+
+  // At the hard stop: a session still streaming is counted, then dropped.
+  void abandon() {
+    if (streaming_) ++worker_.totals.unfinished;
+    streaming_ = false;
+    done_ = true;
+    if (session_) session_->close();
   }
 
  private:
-  void send(const mocast::wire::ClientMessage& m) {
-    // Client messages are tiny and rare: one write each, kept alive by the shared string.
-    auto frame = std::make_shared<std::string>(mocast::wire::encode_frame(m));
-    asio::async_write(socket_, asio::buffer(*frame), [frame](error_code, size_t) {});
+  void on_connected(const mocast::Status& s) {
+    --worker_.pending_connects;
+    worker_.connect_more();
+    if (!s.ok()) {
+      ++worker_.totals.connect_failed;
+      ++worker_.totals.errors["connect: " + s.message()];
+      return finished();
+    }
+    const int now = ++g_connected;
+    int peak = g_peak_connected.load();
+    while (now > peak && !g_peak_connected.compare_exchange_weak(peak, now)) {
+    }
+    subscribe();
   }
   void subscribe() {
-    mocast::wire::ClientMessage m;
-    m.mutable_subscribe()->set_name(name_);
-    m.mutable_subscribe()->set_bandwidth_bps(cap_);
-    send(m);
+    mocast::client::StreamSettings settings;
+    settings.bandwidth_bps = cap_;
+    session_->subscribe(config_.name, settings);
     started_ = Clock::now();
     bytes_ = 0;
+    streaming_ = true;
   }
-  void read_header() {
-    asio::async_read(socket_, asio::buffer(header_), [self = shared_from_this()](error_code ec, size_t) {
-      if (ec) return self->fail();
-      const uint32_t length = mocast::wire::decode_frame_length(self->header_.data());
-      if (length > mocast::wire::kMaxFrameBytes) return self->fail();
-      self->body_.resize(length);
-      asio::async_read(self->socket_, asio::buffer(self->body_), [self](error_code e, size_t) {
-        if (e) return self->fail();
-        self->on_message();
-      });
-    });
-  }
-  void on_message() {
-    mocast::wire::ServerMessage m;
-    if (!m.ParseFromArray(body_.data(), int(body_.size()))) return fail();
-    if (m.has_base()) bytes_ += m.base().data().size();
-    if (m.has_chunk()) bytes_ += m.chunk().data().size();
-    if (m.has_error()) return fail();
-    if (m.has_end()) {
-      const double s = std::chrono::duration<double>(Clock::now() - started_).count();
-      ++totals_.sessions_completed;
-      totals_.payload_bytes += bytes_;
-      if (s > 0 && cap_ > 0) totals_.rate_ratio.push_back(double(bytes_) * 8 / s / double(cap_));
-      if (Clock::now() >= end_) return finish();
-      subscribe();
+  void on_event(StreamEvent& e) {
+    Totals& t = worker_.totals;
+    switch (e.kind) {
+      case StreamEvent::Kind::kBase:
+      case StreamEvent::Kind::kChunk: bytes_ += e.payload_bytes; break;
+      case StreamEvent::Kind::kEnd: {
+        const double s = std::chrono::duration<double>(Clock::now() - started_).count();
+        ++t.sessions_completed;
+        t.payload_bytes += bytes_;
+        streaming_ = false;
+        if (s > 0 && cap_ > 0) t.rate_ratio.push_back(double(bytes_) * 8 / s / double(cap_));
+        if (Clock::now() >= config_.end) {
+          done_ = true;
+          session_->close();
+        } else {
+          subscribe();
+        }
+        break;
+      }
+      case StreamEvent::Kind::kError:
+        ++t.errors["server: " + e.error.message()];
+        ++t.sessions_failed;
+        streaming_ = false;
+        done_ = true;
+        session_->close();
+        break;
+      case StreamEvent::Kind::kNone: break;
     }
-    read_header();
   }
-  void fail() {
-    if (Clock::now() < end_) ++totals_.sessions_failed;
-    totals_.payload_bytes += bytes_;
-    finish();
+  void on_closed(const mocast::Status& s) {
+    Totals& t = worker_.totals;
+    --g_connected;
+    if (!done_) {
+      ++t.sessions_failed;
+      t.payload_bytes += bytes_;
+      ++t.errors[s.ok() ? std::string("closed") : s.message()];
+    }
+    finished();
   }
-  void finish() {
-    error_code ec;
-    socket_.close(ec);
-    if (--totals_.clients_active == 0 && totals_.all_done) totals_.all_done();
+  void finished() {
+    session_.reset();
+    if (++worker_.totals.finished_clients == worker_.clients) worker_.io.stop();
   }
 
-  tcp::socket socket_;
-  tcp::endpoint server_;
-  std::string name_;
+  Worker& worker_;
+  const Config& config_;
   uint64_t cap_;
-  Clock::time_point end_;
-  Totals& totals_;
-  std::array<uint8_t, 4> header_{};
-  std::vector<uint8_t> body_;
+  size_t index_;
+  std::shared_ptr<AsyncSession> session_;
   Clock::time_point started_;
   uint64_t bytes_ = 0;
+  bool streaming_ = false;
+  bool done_ = false;
 };
 
 double percentile(std::vector<double> v, double p) {
@@ -126,22 +187,51 @@ double percentile(std::vector<double> v, double p) {
   return v[size_t(std::clamp(p, 0.0, 1.0) * double(v.size() - 1) + 0.5)];
 }
 
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + double(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
+}
+
+long rss_kib(const char* key) {
+  FILE* f = std::fopen("/proc/self/status", "r");
+  if (!f) return 0;
+  char line[256];
+  long v = 0;
+  while (std::fgets(line, sizeof line, f)) {
+    if (std::strncmp(line, key, std::strlen(key)) == 0) v = std::atol(line + std::strlen(key) + 1);
+  }
+  std::fclose(f);
+  return v;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"mocast-load-bench: concurrent throttled clients against a mocast-server"};
+  CLI::App app{"mocast-load-bench: concurrent throttled sessions against a mocast-server"};
   std::string host = "127.0.0.1", name = "sample", rate_text = "1M";
   uint16_t port = 0;
-  int clients = 200;
-  double seconds = 10;
+  int clients = 200, threads = 1, sources = 0, max_pending = 64;
+  double seconds = 10, spread = 0.5, grace = 30;
+  bool json = false;
   app.add_option("--host", host, "Server address (loopback)")->capture_default_str();
   app.add_option("--port", port, "Server port")->required();
   app.add_option("--name", name, "Sequence to fetch")->capture_default_str();
-  app.add_option("--clients", clients, "Concurrent clients")->capture_default_str()->check(CLI::Range(1, 5000));
+  app.add_option("--clients", clients, "Concurrent sessions")->capture_default_str()->check(CLI::Range(1, 100000));
   app.add_option("--seconds", seconds, "Run time; sessions running then finish")->capture_default_str()
       ->check(CLI::Range(0.5, 600.0));
-  app.add_option("--bandwidth", rate_text, "Cap per client, bits/s (k/M/G); clients spread over 0.5x..1.5x of it")
-      ->capture_default_str();
+  app.add_option("--bandwidth", rate_text, "Cap per session, bits/s (k/M/G)")->capture_default_str();
+  app.add_option("--spread", spread, "Caps spread evenly over (1-s)x..(1+s)x of --bandwidth")
+      ->capture_default_str()->check(CLI::Range(0.0, 0.9));
+  app.add_option("--threads", threads, "Generator threads (one io_context each)")->capture_default_str()
+      ->check(CLI::Range(1, 16));
+  app.add_option("--sources", sources, "Spread sessions over this many loopback source addresses from 127.0.1.0 "
+                                       "(0: the OS picks)")->capture_default_str()->check(CLI::Range(0, 60000));
+  app.add_option("--max-pending-connects", max_pending, "Connects in flight per thread")->capture_default_str()
+      ->check(CLI::Range(1, 10000));
+  app.add_option("--grace", grace, "Seconds sessions still running at the end may take to finish")
+      ->capture_default_str()->check(CLI::Range(0.0, 600.0));
+  app.add_flag("--json", json, "Figures as one JSON object");
   CLI11_PARSE(app, argc, argv);
   const auto rate = mocast::wire::parse_rate(rate_text);
   if (!rate || *rate == 0) {
@@ -149,37 +239,107 @@ int main(int argc, char** argv) {
     return 1;
   }
   error_code ec;
-  const tcp::endpoint server(asio::ip::make_address(host, ec), port);
+  Config config;
+  config.server = tcp::endpoint(asio::ip::make_address(host, ec), port);
   if (ec) {
     std::fprintf(stderr, "mocast-load-bench: bad --host '%s'\n", host.c_str());
     return 1;
   }
-
-  asio::io_context io;
-  Totals totals;
-  const auto start = Clock::now();
-  const auto end = start + std::chrono::milliseconds(int64_t(seconds * 1000));
-  totals.clients_active = clients;
-  for (int i = 0; i < clients; ++i) {
-    // Caps spread evenly over [0.5, 1.5] x the nominal rate: the server must honour each one.
-    const double f = clients > 1 ? 0.5 + double(i) / double(clients - 1) : 1.0;
-    std::make_shared<BenchClient>(io, server, name, uint64_t(double(*rate) * f), end, totals)->start();
+  config.name = name;
+  for (int i = 0; i < sources; ++i) {
+    // 127.0.1.0 onwards: distinct loopback sources, away from the server's 127.0.0.1.
+    const uint32_t v = (127u << 24) | (uint32_t(256 + i) & 0xFFFFFFu);
+    config.sources.push_back(asio::ip::address_v4(v));
   }
-  // Bounded: sessions that run past the end get a grace period, then everything stops.
-  asio::steady_timer hard_stop(io, end + std::chrono::seconds(30));
-  hard_stop.async_wait([&](error_code) { io.stop(); });
-  totals.all_done = [&] { hard_stop.cancel(); };
-  io.run();  // one thread: the clients share Totals without locks
-  const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
 
-  std::printf("clients                 %d\n", clients);
-  std::printf("cap per client          %.3f Mbit/s nominal (0.5x..1.5x)\n", double(*rate) / 1e6);
+  std::vector<std::unique_ptr<Worker>> workers;
+  for (int t = 0; t < threads; ++t) {
+    workers.push_back(std::make_unique<Worker>());
+    workers.back()->max_pending_connects = max_pending;
+  }
+  const auto start = Clock::now();
+  config.end = start + std::chrono::milliseconds(int64_t(seconds * 1000));
+  std::vector<std::shared_ptr<BenchClient>> all;
+  all.reserve(size_t(clients));
+  for (int i = 0; i < clients; ++i) {
+    const double f = clients > 1 ? 1 - spread + 2 * spread * double(i) / double(clients - 1) : 1.0;
+    Worker& w = *workers[size_t(i % threads)];
+    ++w.clients;
+    auto c = std::make_shared<BenchClient>(w, config, uint64_t(double(*rate) * f), size_t(i));
+    all.push_back(c);
+    w.waiting.push_back([c] { c->start(); });
+  }
+  const double cpu0 = cpu_seconds();
+  std::vector<std::thread> running;
+  for (auto& wp : workers) {
+    Worker* w = wp.get();
+    running.emplace_back([w, &config, grace, &all, threads, index = running.size()] {
+      // Bounded: sessions that run past the end get the grace period, then everything stops.
+      asio::steady_timer hard_stop(w->io, config.end + std::chrono::milliseconds(int64_t(grace * 1000)));
+      hard_stop.async_wait([&](error_code e) {
+        if (e) return;
+        for (size_t i = index; i < all.size(); i += size_t(threads)) all[i]->abandon();
+        // Closed sessions post their last handlers; then nothing is left and run() returns.
+        asio::post(w->io, [w] { w->io.stop(); });
+      });
+      asio::post(w->io, [w] { w->connect_more(); });
+      if (w->clients == 0) return;
+      w->io.run();
+    });
+  }
+  for (auto& t : running) t.join();
+  const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+  const double cpu = cpu_seconds() - cpu0;
+
+  Totals sum;
+  for (auto& w : workers) {
+    const Totals& t = w->totals;
+    sum.sessions_completed += t.sessions_completed;
+    sum.sessions_failed += t.sessions_failed;
+    sum.connect_failed += t.connect_failed;
+    sum.unfinished += t.unfinished;
+    sum.payload_bytes += t.payload_bytes;
+    sum.rate_ratio.insert(sum.rate_ratio.end(), t.rate_ratio.begin(), t.rate_ratio.end());
+    for (const auto& [m, n] : t.errors) sum.errors[m] += n;
+  }
+  const auto& r = sum.rate_ratio;
+  const double mbps = double(sum.payload_bytes) * 8 / elapsed / 1e6;
+  const long rss = rss_kib("VmRSS"), hwm = rss_kib("VmHWM");
+  const bool ok = sum.sessions_failed == 0 && sum.connect_failed == 0 && sum.unfinished == 0;
+  if (json) {
+    std::printf("{\"clients\":%d,\"cap_bps\":%llu,\"spread\":%.3f,\"seconds\":%.3f,\"sessions_completed\":%llu,"
+                "\"sessions_failed\":%llu,\"connect_failed\":%llu,\"unfinished\":%llu,\"peak_connected\":%d,"
+                "\"payload_mbps\":%.3f,\"ratio_min\":%.4f,\"ratio_p10\":%.4f,\"ratio_median\":%.4f,"
+                "\"ratio_p90\":%.4f,\"ratio_max\":%.4f,\"generator_cpu_s\":%.3f,\"generator_rss_kib\":%ld,"
+                "\"generator_peak_rss_kib\":%ld,\"threads\":%d,\"errors\":{",
+                clients, (unsigned long long)*rate, spread, elapsed, (unsigned long long)sum.sessions_completed,
+                (unsigned long long)sum.sessions_failed, (unsigned long long)sum.connect_failed,
+                (unsigned long long)sum.unfinished, g_peak_connected.load(), mbps, percentile(r, 0), percentile(r, 0.1),
+                percentile(r, 0.5), percentile(r, 0.9), percentile(r, 1), cpu, rss, hwm, threads);
+    bool first = true;
+    for (const auto& [m, n] : sum.errors) {
+      std::string quoted;
+      for (char c : m) quoted += (c == '"' || c == '\\') ? ' ' : c;
+      std::printf("%s\"%s\":%llu", first ? "" : ",", quoted.c_str(), (unsigned long long)n);
+      first = false;
+    }
+    std::printf("}}\n");
+    return ok ? 0 : 2;
+  }
+  std::printf("clients                 %d (peak %d connected at once)\n", clients, g_peak_connected.load());
+  std::printf("cap per session         %.3f Mbit/s nominal (%.2fx..%.2fx)\n", double(*rate) / 1e6, 1 - spread,
+              1 + spread);
   std::printf("run time                %.1f s (requested %.1f s)\n", elapsed, seconds);
-  std::printf("sessions completed      %llu\n", (unsigned long long)totals.sessions_completed);
-  std::printf("sessions failed         %llu\n", (unsigned long long)totals.sessions_failed);
-  std::printf("aggregate throughput    %.2f Mbit/s payload\n", double(totals.payload_bytes) * 8 / elapsed / 1e6);
-  const auto& r = totals.rate_ratio;
+  std::printf("sessions completed      %llu\n", (unsigned long long)sum.sessions_completed);
+  std::printf("sessions failed         %llu (+ %llu connects failed, %llu unfinished at the hard stop)\n",
+              (unsigned long long)sum.sessions_failed, (unsigned long long)sum.connect_failed,
+              (unsigned long long)sum.unfinished);
+  for (const auto& [m, n] : sum.errors) std::printf("  %6llu x %s\n", (unsigned long long)n, m.c_str());
+  std::printf("aggregate throughput    %.2f Mbit/s payload\n", mbps);
   std::printf("achieved/cap per session  min %.3f  p10 %.3f  median %.3f  p90 %.3f  max %.3f  (n=%zu)\n",
               percentile(r, 0), percentile(r, 0.1), percentile(r, 0.5), percentile(r, 0.9), percentile(r, 1), r.size());
-  return totals.sessions_failed == 0 ? 0 : 2;
+  std::printf("generator               %.2f s CPU over %.1f s (%.0f %% of one core), %d thread(s), RSS %.1f MiB "
+              "(peak %.1f)\n",
+              cpu, elapsed, 100 * cpu / elapsed, threads, double(rss) / 1024, double(hwm) / 1024);
+  return ok ? 0 : 2;
 }

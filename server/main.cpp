@@ -28,6 +28,8 @@ int main(int argc, char** argv) {
       ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--idle-timeout", idle_timeout_s, "Seconds a session may sit idle")->capture_default_str()
       ->check(CLI::PositiveNumber);
+  app.add_option("--max-sessions", options.max_sessions, "Sessions served at once; beyond, Error{OVERLOADED}")
+      ->capture_default_str()->check(CLI::Range(1, 1000000));
   app.add_flag("-q,--quiet", quiet, "No per-session log lines");
   std::string save_dir;
   app.add_option("--save", save_dir, "Folder where inputs encoded at start are also saved as <name>.mocast");

@@ -15,6 +15,7 @@
 #include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange without it under C++20
 #include <boost/asio.hpp>
 
+#include "client/async_session.h"
 #include "client/fetch.h"
 #include "client/stream_client.h"
 #include "codec/chunk_filter.h"
@@ -670,6 +671,152 @@ TEST_CASE("fetch reports an unreachable server", "[streaming]") {
   auto r = client::fetch(o);
   REQUIRE(!r.ok());
   CHECK(r.status().code() == ErrorCode::kIo);
+  CHECK(Clock::now() - start < 5s);
+}
+
+// ------------------------------------------------------------------------- async sessions
+
+namespace {
+
+// Runs `sessions` AsyncSessions on one io_context thread until all have ended (bounded).
+struct AsyncRun {
+  asio::io_context io;
+  std::vector<std::shared_ptr<client::AsyncSession>> sessions;
+  std::vector<Status> connected, closed;
+  std::vector<std::vector<client::StreamEvent>> events;
+
+  void start(int n, uint16_t port, client::AsyncOptions options, const client::StreamSettings& settings) {
+    connected.assign(size_t(n), make_error(ErrorCode::kInvalid, "not called"));
+    closed.assign(size_t(n), make_error(ErrorCode::kInvalid, "not called"));
+    events.resize(size_t(n));
+    for (int i = 0; i < n; ++i) {
+      client::AsyncSession::Handlers h;
+      h.on_connected = [this, i, settings](const Status& s) {
+        connected[size_t(i)] = s;
+        if (s.ok()) sessions[size_t(i)]->subscribe("sample", settings);
+      };
+      h.on_event = [this, i](client::StreamEvent& e) {
+        const bool end = e.kind == client::StreamEvent::Kind::kEnd;
+        events[size_t(i)].push_back(std::move(e));
+        if (end) sessions[size_t(i)]->close();
+      };
+      h.on_closed = [this, i](const Status& s) { closed[size_t(i)] = s; };
+      sessions.push_back(client::AsyncSession::create(io.get_executor(), options, std::move(h)));
+      sessions.back()->connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+    }
+    io.run_for(20s);
+  }
+};
+
+}  // namespace
+
+TEST_CASE("async sessions receive exactly what the blocking client receives", "[streaming][async]") {
+  server::Server srv(catalog(), quiet_options());
+  REQUIRE(srv.start().ok());
+  // The blocking client's payloads.
+  std::vector<std::vector<uint8_t>> expected;
+  {
+    client::StreamClient c;
+    REQUIRE(c.connect("127.0.0.1", srv.port()).ok());
+    REQUIRE(c.subscribe("sample", {}).ok());
+    for (int i = 0; i < 1000; ++i) {
+      auto e = c.next_event(2s);
+      REQUIRE(e.ok());
+      if (e->kind == client::StreamEvent::Kind::kEnd) break;
+      if (e->kind == client::StreamEvent::Kind::kBase || e->kind == client::StreamEvent::Kind::kChunk) {
+        expected.push_back(e->payload);
+      }
+    }
+  }
+  REQUIRE(expected.size() == item().chunk_count());
+
+  AsyncRun run;
+  client::AsyncOptions options;
+  options.read_bytes = 1000;  // small reads: frames arrive in many pieces
+  run.start(3, srv.port(), options, {});
+  for (size_t s = 0; s < 3; ++s) {
+    INFO("session " << s);
+    CHECK(run.connected[s].ok());
+    CHECK(run.closed[s].ok());  // closed by us after EndOfStream
+    REQUIRE(run.events[s].size() == expected.size() + 1);
+    ProgressiveDecoder decoder;
+    for (size_t i = 0; i < expected.size(); ++i) {
+      const auto& e = run.events[s][i];
+      CHECK(e.kind == (i == 0 ? client::StreamEvent::Kind::kBase : client::StreamEvent::Kind::kChunk));
+      CHECK(e.chunk_index == i);
+      CHECK(e.payload_bytes == expected[i].size());
+      CHECK(e.payload == expected[i]);
+      if (i == 0) {
+        REQUIRE(decoder.open(e.payload.data(), e.payload.size(), {}).ok());
+      } else {
+        REQUIRE(decoder.add_chunk(e.payload.data(), e.payload.size()).ok());
+      }
+    }
+    CHECK(run.events[s].back().kind == client::StreamEvent::Kind::kEnd);
+    CHECK(run.events[s].back().end.reason() == wire::EndOfStream::COMPLETE);
+    CHECK(run.sessions[s]->payload_bytes() == item().index().file_bytes);
+    Animation out;
+    decoder.reconstruct(out);
+    CHECK(same_positions(out, local_decode()));
+  }
+}
+
+TEST_CASE("async sessions that only count bytes share one thread", "[streaming][async]") {
+  server::Server srv(catalog(), quiet_options());
+  REQUIRE(srv.start().ok());
+  AsyncRun run;
+  client::AsyncOptions options;
+  options.keep_payloads = false;
+  run.start(40, srv.port(), options, {});
+  for (size_t s = 0; s < 40; ++s) {
+    INFO("session " << s);
+    CHECK(run.connected[s].ok());
+    uint64_t bytes = 0;
+    for (const auto& e : run.events[s]) {
+      CHECK(e.payload.empty());
+      bytes += e.payload_bytes;
+    }
+    CHECK(bytes == item().index().file_bytes);
+    REQUIRE(!run.events[s].empty());
+    CHECK(run.events[s].back().kind == client::StreamEvent::Kind::kEnd);
+  }
+}
+
+TEST_CASE("async sessions report an unreachable server and a peer that is not a mocast server",
+          "[streaming][async]") {
+  asio::io_context peer_io;
+  tcp::acceptor acceptor(peer_io, tcp::endpoint(asio::ip::make_address("127.0.0.1"), 0));
+  const uint16_t bad_port = acceptor.local_endpoint().port();
+  uint16_t free_port = 0;
+  {
+    tcp::acceptor a(peer_io, tcp::endpoint(asio::ip::make_address("127.0.0.1"), 0));
+    free_port = a.local_endpoint().port();
+  }
+  // The bad peer answers Hello with a frame header announcing 16 MiB.
+  std::thread peer([&] {
+    tcp::socket s(peer_io);
+    boost::system::error_code ec;
+    acceptor.accept(s, ec);
+    if (ec) return;
+    const uint8_t header[4] = {0x01, 0x00, 0x00, 0x00};
+    asio::write(s, asio::buffer(header), ec);
+    uint8_t sink[256];
+    s.read_some(asio::buffer(sink), ec);  // until the client gives up
+  });
+  asio::io_context io;
+  Status unreachable = make_error(ErrorCode::kInvalid, "not called"), bad = unreachable;
+  client::AsyncSession::Handlers h1, h2;
+  h1.on_connected = [&](const Status& s) { unreachable = s; };
+  h2.on_connected = [&](const Status& s) { bad = s; };
+  auto a = client::AsyncSession::create(io.get_executor(), {}, h1);
+  auto b = client::AsyncSession::create(io.get_executor(), {}, h2);
+  const auto start = Clock::now();
+  a->connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), free_port));
+  b->connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), bad_port));
+  io.run_for(10s);
+  peer.join();
+  CHECK(unreachable.code() == ErrorCode::kIo);
+  CHECK(bad.code() == ErrorCode::kParse);
   CHECK(Clock::now() - start < 5s);
 }
 
