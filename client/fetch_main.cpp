@@ -8,10 +8,10 @@
 #include <CLI/CLI.hpp>
 
 #include "client/fetch.h"
-#include "codec/cli/input.h"
+#include "codec/input.h"
 #include "common/io.h"
 #include "common/metrics.h"
-#include "proto/rate.h"
+#include "common/rate.h"
 
 namespace {
 
@@ -63,7 +63,7 @@ int main(int argc, char** argv) {
   options.host = host_port->first;
   options.port = host_port->second;
   if (!bandwidth.empty()) {
-    const auto rate = wire::parse_rate(bandwidth);
+    const auto rate = parse_rate(bandwidth);
     if (!rate) {
       std::cerr << "mocast-fetch: bad --bandwidth '" << bandwidth << "' (e.g. 4.49M, 500k)\n";
       return 1;
@@ -138,7 +138,7 @@ int main(int argc, char** argv) {
       }
     }
     if (!original.empty()) {
-      StatusOr<Animation> orig = cli::load_animation(original);
+      StatusOr<Animation> orig = load_animation(original);
       if (!orig.ok()) {
         std::cerr << "mocast-fetch: " << orig.status().to_string() << "\n";
         return 2;

@@ -15,15 +15,6 @@
 
 namespace mocast {
 
-const char* motion_class_name(MotionClass c) {
-  switch (c) {
-    case MotionClass::kDrastic: return "drastic";
-    case MotionClass::kGentle: return "gentle";
-    case MotionClass::kSteady: return "steady";
-  }
-  return "unknown";
-}
-
 namespace {
 
 using Clock = std::chrono::steady_clock;

@@ -13,14 +13,11 @@
 #include <string>
 #include <vector>
 
+#include "codec/motion_class.h"
 #include "common/animation.h"
 #include "common/status.h"
 
 namespace mocast {
-
-// Motion strength class of a (cluster, segment); decides frame skipping (k1, k2).
-enum class MotionClass : uint8_t { kDrastic = 0, kGentle = 1, kSteady = 2 };
-const char* motion_class_name(MotionClass c);
 
 // Per-vertex, per-frame trajectory features, frame-major: index f * N + v.
 //

@@ -2,9 +2,7 @@
 
 #include <algorithm>
 #include <cassert>
-#include <cmath>
 
-#include "codec/decoder.h"
 
 namespace mocast {
 
@@ -37,32 +35,6 @@ StatusOr<ChunkFilter> ChunkFilter::build(const std::vector<uint8_t>& file, const
     }
   }
   return filter;
-}
-
-StatusOr<std::vector<float>> frame_skip_kg_table(const std::vector<uint8_t>& file, const FrameSkip& skip) {
-  if (!skip.active()) {
-    MOCAST_ASSIGN_OR_RETURN(StreamDescription description, describe_stream(file.data(), file.size()));
-    std::vector<float> table;
-    for (const RdEntry& r : description.rd_table) table.push_back(r.kg_error);
-    return table;
-  }
-  ProgressiveDecoder decoder;
-  DecoderOptions options;
-  options.threads = 1;                    // the bases are never waited for here
-  options.restore_vertex_order = false;  // positions are never looked at here
-  MOCAST_RETURN_IF_ERROR(decoder.open(file.data(), file.size(), options));
-  const ContainerIndex& index = decoder.index();
-  const double signal = decoder.header().signal_energy;
-  std::vector<float> table;
-  for (uint32_t c = 0; c < decoder.chunk_count(); ++c) {
-    if (c > 0) {
-      const SectionEntry& e = index.sections[index.chunk_sections[c]];
-      MOCAST_RETURN_IF_ERROR(decoder.add_chunk(file.data() + e.offset, size_t(e.length)));
-    }
-    const double kg = decoder.rd_table()[c].kg_error;
-    table.push_back(signal > 0 ? float(std::sqrt(kg * kg + 1e4 * decoder.skipped_energy(skip) / signal)) : float(kg));
-  }
-  return table;
 }
 
 uint64_t ChunkFilter::payload_size(uint32_t chunk, const FrameSkip& skip) const {

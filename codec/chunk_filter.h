@@ -13,21 +13,13 @@
 #include <utility>
 #include <vector>
 
-#include "codec/decoder.h"
+#include "codec/container.h"
+#include "codec/stream_description.h"
 #include "codec/stream_header.h"
 #include "codec/stream_layout.h"
 #include "common/status.h"
 
 namespace mocast {
-
-// The KG error (percent) a session with frame skipping `skip` has after each chunk, the base's
-// included: the file's RDTB value combined with the energy of the blocks it does not receive
-// (ProgressiveDecoder::skipped_energy) and the signal energy of META,
-// sqrt(KG^2 + 100^2 * skipped / signal). Assumes the skipped part and the quantisation error
-// are uncorrelated; measured within 2 % of the true KG on cow and the built-in sample at
-// k1/k2 = 2/4 and 4/8 (test "the KG of a frame-skipping session"). Costs one SPIHT decode of
-// the file (no bases). Without active skipping it is the RDTB column itself.
-StatusOr<std::vector<float>> frame_skip_kg_table(const std::vector<uint8_t>& file, const FrameSkip& skip);
 
 class ChunkFilter {
  public:

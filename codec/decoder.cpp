@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <atomic>
 #include <functional>
 #include <thread>
@@ -78,37 +79,6 @@ ProgressiveDecoder& ProgressiveDecoder::operator=(ProgressiveDecoder&&) noexcept
 StatusOr<uint64_t> ProgressiveDecoder::base_packet_size(const uint8_t* data, size_t size) {
   MOCAST_ASSIGN_OR_RETURN(const ContainerIndex index, read_container_index(data, size));
   return index.base_end;
-}
-
-StatusOr<StreamDescription> describe_stream(const uint8_t* data, size_t size) {
-  StreamDescription d;
-  MOCAST_ASSIGN_OR_RETURN(d.index, read_container_index(data, size));
-  if (size < d.index.base_end) {
-    return make_error(ErrorCode::kTruncated, "base packet incomplete: " + std::to_string(size) + " of " +
-                                                 std::to_string(d.index.base_end) + " bytes");
-  }
-  for (const SectionEntry& e : d.index.sections) {
-    if (e.offset + e.length <= d.index.base_end) MOCAST_RETURN_IF_ERROR(check_section(data, size, e));
-  }
-  const SectionEntry& meta = *d.index.find(kSectionMeta);
-  MOCAST_ASSIGN_OR_RETURN(d.header, read_meta(section_data(data, meta), size_t(meta.length)));
-  const StreamHeader& h = d.header;
-  if (h.chunk_count != d.index.chunk_sections.size()) {
-    return make_error(ErrorCode::kCorrupt, "META declares " + std::to_string(h.chunk_count) + " chunks, index has " +
-                                               std::to_string(d.index.chunk_sections.size()));
-  }
-  const SectionEntry& maps_entry = *d.index.find(kSectionMaps);
-  MOCAST_ASSIGN_OR_RETURN(StreamMaps maps, read_maps(section_data(data, maps_entry), size_t(maps_entry.length), h));
-  d.layout = make_stream_layout(h.num_vertices, maps.cluster_of_frame, maps.labels, maps.classes);
-  if (maps.block_top_plane.size() != d.layout.blocks.size()) {
-    return make_error(ErrorCode::kCorrupt, "MAPS has " + std::to_string(maps.block_top_plane.size()) +
-                                               " block planes for " + std::to_string(d.layout.blocks.size()) +
-                                               " blocks");
-  }
-  d.layout.block_top_plane = std::move(maps.block_top_plane);
-  const SectionEntry& rd = *d.index.find(kSectionRdTable);
-  MOCAST_ASSIGN_OR_RETURN(d.rd_table, read_rd_table(section_data(data, rd), size_t(rd.length), h.chunk_count));
-  return d;
 }
 
 Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderOptions& options) {
@@ -461,6 +431,32 @@ StatusOr<Animation> decode_file(const std::vector<uint8_t>& file, const DecodeLi
     summary->times = decoder.times();
   }
   return out;
+}
+
+StatusOr<std::vector<float>> frame_skip_kg_table(const std::vector<uint8_t>& file, const FrameSkip& skip) {
+  if (!skip.active()) {
+    MOCAST_ASSIGN_OR_RETURN(StreamDescription description, describe_stream(file.data(), file.size()));
+    std::vector<float> table;
+    for (const RdEntry& r : description.rd_table) table.push_back(r.kg_error);
+    return table;
+  }
+  ProgressiveDecoder decoder;
+  DecoderOptions options;
+  options.threads = 1;                    // the bases are never waited for here
+  options.restore_vertex_order = false;  // positions are never looked at here
+  MOCAST_RETURN_IF_ERROR(decoder.open(file.data(), file.size(), options));
+  const ContainerIndex& index = decoder.index();
+  const double signal = decoder.header().signal_energy;
+  std::vector<float> table;
+  for (uint32_t c = 0; c < decoder.chunk_count(); ++c) {
+    if (c > 0) {
+      const SectionEntry& e = index.sections[index.chunk_sections[c]];
+      MOCAST_RETURN_IF_ERROR(decoder.add_chunk(file.data() + e.offset, size_t(e.length)));
+    }
+    const double kg = decoder.rd_table()[c].kg_error;
+    table.push_back(signal > 0 ? float(std::sqrt(kg * kg + 1e4 * decoder.skipped_energy(skip) / signal)) : float(kg));
+  }
+  return table;
 }
 
 }  // namespace mocast

@@ -18,6 +18,7 @@
 #include "codec/container.h"
 #include "codec/gft.h"
 #include "codec/spiht.h"
+#include "codec/stream_description.h"
 #include "codec/stream_header.h"
 #include "codec/stream_layout.h"
 #include "common/animation.h"
@@ -37,17 +38,6 @@ struct DecoderTimes {
   double spiht_s = 0;        // SPIHT decoding, all chunks so far
   double reconstruct_s = 0;  // inverse GFT, last reconstruct() call
 };
-
-// What the base packet says, without decoding connectivity or rebuilding bases: enough to
-// describe a file. Makes the same checks as ProgressiveDecoder::open() on the sections it reads
-// (index, base CRCs, META, MAPS, RDTB).
-struct StreamDescription {
-  ContainerIndex index;
-  StreamHeader header;
-  StreamLayout layout;  // with the block top planes
-  std::vector<RdEntry> rd_table;
-};
-StatusOr<StreamDescription> describe_stream(const uint8_t* data, size_t size);
 
 class ProgressiveDecoder {
  public:
@@ -83,7 +73,7 @@ class ProgressiveDecoder {
   // adds to the current reconstruction: the energy of their temporal synthesis. The GFT is
   // orthonormal, so this is computed on the spectra (temporal inverse only; no bases, no
   // spatial synthesis). Used for the KG a frame-skipping session really gets
-  // (codec/chunk_filter.h, frame_skip_kg_table).
+  // (frame_skip_kg_table below).
   double skipped_energy(const FrameSkip& skip) const;
 
   // Triangles in the output vertex numbering (original order when restored).
@@ -116,5 +106,14 @@ struct DecodeSummary {
 // Decodes a whole file (or a prefix of it) to an animation.
 StatusOr<Animation> decode_file(const std::vector<uint8_t>& file, const DecodeLimits& limits = {},
                                 DecodeSummary* summary = nullptr);
+
+// The KG error (percent) a session with frame skipping `skip` has after each chunk, the base's
+// included: the file's RDTB value combined with the energy of the blocks it does not receive
+// (ProgressiveDecoder::skipped_energy) and the signal energy of META,
+// sqrt(KG^2 + 100^2 * skipped / signal). Assumes the skipped part and the quantisation error
+// are uncorrelated; measured within 2 % of the true KG on cow and the built-in sample at
+// k1/k2 = 2/4 and 4/8 (test "the KG of a frame-skipping session"). Costs one SPIHT decode of
+// the file (no bases). Without active skipping it is the RDTB column itself.
+StatusOr<std::vector<float>> frame_skip_kg_table(const std::vector<uint8_t>& file, const FrameSkip& skip);
 
 }  // namespace mocast

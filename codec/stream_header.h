@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "codec/analysis.h"
+#include "codec/motion_class.h"
 #include "codec/stream_layout.h"
 #include "common/status.h"
 

@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "codec/analysis.h"
+#include "codec/motion_class.h"
 #include "codec/temporal.h"
 
 namespace mocast {

@@ -3,5 +3,4 @@ file(GLOB MOCAST_COMMON_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/formats/*.cpp)
 add_library(mocast_common STATIC ${MOCAST_COMMON_SOURCES})
-target_link_libraries(mocast_common PUBLIC Eigen3::Eigen Threads::Threads
-  PRIVATE PkgConfig::ZSTD)
+target_link_libraries(mocast_common PUBLIC Threads::Threads)

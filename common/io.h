@@ -4,7 +4,9 @@
 // anything is allocated, and an error names the file (and line, for text formats).
 #pragma once
 
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include "common/animation.h"
 #include "common/status.h"
@@ -57,5 +59,9 @@ Status write_animation(const Animation& anim, const std::string& path,
 Status write_obj_sequence(const Animation& anim, const std::string& folder,
                           const WriteOptions& options = {});
 Status write_pc2(const Animation& anim, const std::string& path, const WriteOptions& options = {});
+
+// The whole content of a file. kIo naming the path when it is missing, a folder, or cannot be
+// read.
+StatusOr<std::vector<uint8_t>> read_file_bytes(const std::string& path);
 
 }  // namespace mocast

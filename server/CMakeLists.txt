@@ -1,11 +1,6 @@
-# mocast_input: codec/cli/input.cpp (load_animation: files, folders, sample:, .mocast) for the
-# server and mocast-fetch, compiled here once so both follow the `mocast` program's rules.
-add_library(mocast_input STATIC ${PROJECT_SOURCE_DIR}/codec/cli/input.cpp)
-target_link_libraries(mocast_input PUBLIC mocast_codec mocast_common)
-
 # mocast_server_lib: catalog, sessions, throttling (linked by mocast-server and the tests).
 add_library(mocast_server_lib STATIC catalog.cpp session.cpp server.cpp)
-target_link_libraries(mocast_server_lib PUBLIC mocast_proto mocast_input mocast_codec mocast_common Boost::headers
+target_link_libraries(mocast_server_lib PUBLIC mocast_proto mocast_codec mocast_common Boost::headers
   Threads::Threads)
 
 add_executable(mocast-server main.cpp)

@@ -6,7 +6,8 @@
 #include <fstream>
 #include <set>
 
-#include "codec/cli/input.h"
+#include "codec/input.h"
+#include "codec/decoder.h"
 #include "codec/encoder.h"
 
 namespace mocast::server {
@@ -116,7 +117,7 @@ std::string Catalog::names() const {
 }
 
 std::string catalog_name(const std::string& path) {
-  if (cli::is_sample_path(path)) return "sample";
+  if (is_sample_path(path)) return "sample";
   std::filesystem::path p = std::filesystem::path(path).lexically_normal();
   if (p.filename().empty()) p = p.parent_path();  // "pcow/" -> "pcow"
   return p.stem().string();
@@ -125,7 +126,7 @@ std::string catalog_name(const std::string& path) {
 namespace {
 
 Status add_encoded(Catalog& catalog, const std::string& path, const LoadOptions& options) {
-  MOCAST_ASSIGN_OR_RETURN(std::vector<uint8_t> bytes, cli::read_file_bytes(path));
+  MOCAST_ASSIGN_OR_RETURN(std::vector<uint8_t> bytes, read_file_bytes(path));
   StatusOr<std::unique_ptr<CatalogItem>> item = CatalogItem::make(catalog_name(path), std::move(bytes));
   if (!item.ok()) return item.status().with_context(path);
   const std::string name = catalog.add(std::move(item).value());
@@ -136,7 +137,7 @@ Status add_encoded(Catalog& catalog, const std::string& path, const LoadOptions&
 Status add_input(Catalog& catalog, const std::string& path, const LoadOptions& options) {
   const std::string name = catalog_name(path);
   if (options.progress) options.progress("reading " + path);
-  StatusOr<Animation> anim = cli::load_animation(path);
+  StatusOr<Animation> anim = load_animation(path);
   if (!anim.ok()) return anim.status().with_context(path);
   EncodeOptions encode;
   encode.threads = options.threads;
@@ -182,7 +183,7 @@ StatusOr<Catalog> load_catalog(const std::vector<std::string>& inputs, const Loa
   if (paths.empty()) paths.push_back("sample:");
   for (const std::string& path : paths) {
     std::error_code ec;
-    if (cli::is_sample_path(path)) {
+    if (is_sample_path(path)) {
       MOCAST_RETURN_IF_ERROR(add_input(catalog, path, options));
     } else if (fs::is_directory(path, ec)) {
       // A folder of encoded files is a catalog folder; any other folder is an OBJ sequence.
@@ -197,7 +198,7 @@ StatusOr<Catalog> load_catalog(const std::vector<std::string>& inputs, const Loa
       }
     } else if (!fs::exists(path, ec)) {
       return make_error(ErrorCode::kIo, "no such file or folder: " + path);
-    } else if (cli::is_mocast_file(path)) {
+    } else if (is_mocast_file(path)) {
       MOCAST_RETURN_IF_ERROR(add_encoded(catalog, path, options));
     } else {
       MOCAST_RETURN_IF_ERROR(add_input(catalog, path, options));

@@ -22,7 +22,7 @@
 #include <CLI/CLI.hpp>
 
 #include "client/async_session.h"
-#include "proto/rate.h"
+#include "common/rate.h"
 
 namespace asio = boost::asio;
 using asio::ip::tcp;
@@ -233,7 +233,7 @@ int main(int argc, char** argv) {
       ->capture_default_str()->check(CLI::Range(0.0, 600.0));
   app.add_flag("--json", json, "Figures as one JSON object");
   CLI11_PARSE(app, argc, argv);
-  const auto rate = mocast::wire::parse_rate(rate_text);
+  const auto rate = mocast::parse_rate(rate_text);
   if (!rate || *rate == 0) {
     std::fprintf(stderr, "mocast-load-bench: bad --bandwidth '%s'\n", rate_text.c_str());
     return 1;

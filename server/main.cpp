@@ -6,7 +6,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "proto/rate.h"
+#include "common/rate.h"
 #include "server/catalog.h"
 #include "server/server.h"
 
@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   if (!server_bandwidth.empty()) {
-    const auto rate = wire::parse_rate(server_bandwidth);
+    const auto rate = parse_rate(server_bandwidth);
     if (!rate) {
       std::cerr << "mocast-server: bad --server-bandwidth '" << server_bandwidth << "' (e.g. 100M)\n";
       return 1;

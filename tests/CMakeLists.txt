@@ -32,3 +32,10 @@ endforeach()
 if(TARGET test_streaming AND TARGET mocast_server_lib AND TARGET mocast_client_lib)
   target_link_libraries(test_streaming PRIVATE mocast_server_lib mocast_client_lib)
 endif()
+
+# The decoder-only library on its own (tests/decoder_only_test.cpp): linked with nothing from
+# the encoder side, so it fails to link if decoding ever needs it.
+add_executable(test_decoder_only decoder_only_test.cpp $<TARGET_OBJECTS:mocast_catch_main>)
+target_link_libraries(test_decoder_only PRIVATE mocast_decoder mocast_common Catch2::Catch2)
+target_compile_definitions(test_decoder_only PRIVATE MOCAST_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
+catch_discover_tests(test_decoder_only PROPERTIES TIMEOUT 120)

@@ -28,7 +28,7 @@ fail() { echo "FAIL: $*"; exit 1; }
 # Error paths first (no window needed).
 set +e
 env -u DISPLAY "$VIEW" /nonexistent.mocast >out.txt 2>err.txt; rc=$?
-[ $rc -eq 2 ] && grep -q "cannot open /nonexistent.mocast" err.txt || fail "missing file: rc $rc, $(cat err.txt)"
+[ $rc -eq 2 ] && grep -q "no such file /nonexistent.mocast" err.txt || fail "missing file: rc $rc, $(cat err.txt)"
 printf 'not a mocast file at all' >bad.mocast
 "$VIEW" bad.mocast >out.txt 2>err.txt; rc=$?
 [ $rc -eq 2 ] && grep -q "not a playable .mocast file" err.txt || fail "bad file: rc $rc, $(cat err.txt)"

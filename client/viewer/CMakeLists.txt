@@ -15,7 +15,7 @@ pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 
 add_executable(mocast-view main.cpp gl_loader.cpp gl_renderer.cpp window.cpp panel.cpp image.cpp)
 target_compile_definitions(mocast-view PRIVATE MOCAST_VERSION="${PROJECT_VERSION}")
-target_link_libraries(mocast-view PRIVATE mocast_viewer_core mocast_input glfw OpenGL::GL PkgConfig::IMGUI
+target_link_libraries(mocast-view PRIVATE mocast_viewer_core glfw OpenGL::GL PkgConfig::IMGUI
   PkgConfig::STB CLI11::CLI11)
 
 if(MOCAST_BUILD_TESTS)

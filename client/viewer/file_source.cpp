@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 
+#include "codec/decoder.h"
+
 namespace mocast::viewer {
 
 namespace {

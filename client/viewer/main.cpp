@@ -17,8 +17,8 @@
 #include "client/viewer/network_source.h"
 #include "client/viewer/viewer_app.h"
 #include "client/viewer/window.h"
-#include "codec/cli/input.h"
-#include "proto/rate.h"
+#include "codec/input.h"
+#include "common/rate.h"
 
 namespace {
 
@@ -86,7 +86,7 @@ int main(int argc, char** argv) {
   settings.k1 = k1;
   settings.k2 = k2;
   if (!bandwidth.empty()) {
-    const auto rate = wire::parse_rate(bandwidth);
+    const auto rate = parse_rate(bandwidth);
     if (!rate) return fail("bad --bandwidth '" + bandwidth + "' (e.g. 4.49M)", 1);
     settings.bandwidth_bps = *rate;
   }
@@ -102,7 +102,7 @@ int main(int argc, char** argv) {
     source = std::move(net).value();
     window.title = "mocast-view " + target + " " + name;
   } else {
-    StatusOr<std::vector<uint8_t>> bytes = cli::read_file_bytes(target);
+    StatusOr<std::vector<uint8_t>> bytes = read_file_bytes(target);
     if (!bytes.ok()) {
       if (client::parse_host_port(target).ok()) {
         return fail("'" + target + "' looks like host:port: give the sequence name too (mocast-view " + target +

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "common/io.h"
 #include "common/status.h"
 
 namespace mocast::cli {
@@ -20,6 +21,18 @@ constexpr int kExitData = 2;
 inline int report_error(const std::string& command, const Status& status) {
   std::cerr << "mocast " << command << ": " << status.to_string() << "\n";
   return status.code() == ErrorCode::kUsage ? kExitUsage : kExitData;
+}
+
+// The input options every reading subcommand takes: --fps (glTF bake rate, and the rate given
+// to OBJ and PC2 input, which carry none), --md3-surface, --connectivity (faces of a .pc2).
+inline void add_read_options(CLI::App* command, ReadOptions& read) {
+  command
+      ->add_option_function<float>(
+          "--fps", [&read](float fps) { read.gltf_frame_rate = read.default_frame_rate = fps; },
+          "Frames per second: glTF bake rate, and the rate given to OBJ/PC2 input")
+      ->check(CLI::Range(0.001, 10000.0));
+  command->add_option("--md3-surface", read.md3_surface, "MD3 surface to take (-1 merges all)");
+  command->add_option("--connectivity", read.connectivity_obj, "OBJ giving the faces of a .pc2");
 }
 
 // A subcommand registers its options on `app` and sets `run`, called after parsing.

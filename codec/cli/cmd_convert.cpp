@@ -5,7 +5,7 @@
 #include <memory>
 
 #include "codec/cli/commands.h"
-#include "codec/cli/input.h"
+#include "codec/input.h"
 #include "common/io.h"
 
 namespace mocast::cli {

@@ -4,7 +4,7 @@
 #include <memory>
 
 #include "codec/cli/commands.h"
-#include "codec/cli/input.h"
+#include "codec/input.h"
 #include "codec/decoder.h"
 #include "common/metrics.h"
 

@@ -8,7 +8,7 @@
 #include <memory>
 
 #include "codec/cli/commands.h"
-#include "codec/cli/input.h"
+#include "codec/input.h"
 #include "codec/encoder.h"
 
 namespace mocast::cli {

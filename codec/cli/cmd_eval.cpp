@@ -3,7 +3,7 @@
 #include <memory>
 
 #include "codec/cli/commands.h"
-#include "codec/cli/input.h"
+#include "codec/input.h"
 #include "common/metrics.h"
 
 namespace mocast::cli {

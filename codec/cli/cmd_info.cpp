@@ -3,7 +3,7 @@
 #include <memory>
 
 #include "codec/cli/commands.h"
-#include "codec/cli/input.h"
+#include "codec/input.h"
 #include "codec/decoder.h"
 #include "codec/format_version.h"
 #include "common/metrics.h"

@@ -7,7 +7,7 @@
 
 #include "codec/analysis.h"
 #include "codec/cli/commands.h"
-#include "codec/cli/input.h"
+#include "codec/input.h"
 
 namespace mocast::cli {
 namespace {

@@ -56,14 +56,6 @@ Status read_exactly(std::FILE* file, void* out, size_t size, const std::string& 
 
 }  // namespace
 
-StatusOr<std::vector<uint8_t>> read_file_bytes(const std::string& path) {
-  size_t size = 0;
-  MOCAST_ASSIGN_OR_RETURN(FilePtr file, open_for_reading(path, size));
-  std::vector<uint8_t> bytes(size);
-  MOCAST_RETURN_IF_ERROR(read_exactly(file.get(), bytes.data(), size, path));
-  return bytes;
-}
-
 Status read_file_text(const std::string& path, std::string& out) {
   size_t size = 0;
   MOCAST_ASSIGN_OR_RETURN(FilePtr file, open_for_reading(path, size));
@@ -116,3 +108,15 @@ std::string field_at(const char* field, uint64_t offset) {
 }
 
 }  // namespace mocast::formats
+
+namespace mocast {
+
+StatusOr<std::vector<uint8_t>> read_file_bytes(const std::string& path) {
+  size_t size = 0;
+  MOCAST_ASSIGN_OR_RETURN(formats::FilePtr file, formats::open_for_reading(path, size));
+  std::vector<uint8_t> bytes(size);
+  MOCAST_RETURN_IF_ERROR(formats::read_exactly(file.get(), bytes.data(), size, path));
+  return bytes;
+}
+
+}  // namespace mocast

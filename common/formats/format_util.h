@@ -11,12 +11,10 @@
 #include <string>
 #include <vector>
 
+#include "common/io.h"  // read_file_bytes
 #include "common/status.h"
 
 namespace mocast::formats {
-
-// The whole file as bytes. kIo naming the path when it cannot be opened or read.
-StatusOr<std::vector<uint8_t>> read_file_bytes(const std::string& path);
 
 // Reads the whole file into `out` (reusing its capacity). kIo naming the path on failure.
 Status read_file_text(const std::string& path, std::string& out);

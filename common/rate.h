@@ -1,5 +1,6 @@
-// Bandwidth values of the command lines (the protocol's bandwidth_bps fields are bits per
-// second): "4.49M" = 4 490 000, suffixes k, M, G (powers of 1000), optional "bps"/"bit/s".
+// Bandwidth values of the command lines, in bits per second as the protocol's bandwidth_bps
+// fields and the throttles take them: "4.49M" = 4 490 000, suffixes k, M, G (powers of 1000),
+// optional "bps"/"bit/s".
 #pragma once
 
 #include <cmath>
@@ -7,7 +8,7 @@
 #include <optional>
 #include <string>
 
-namespace mocast::wire {
+namespace mocast {
 
 // nullopt for anything that is not a finite non-negative number with an optional suffix.
 inline std::optional<uint64_t> parse_rate(const std::string& text) {
@@ -36,4 +37,4 @@ inline std::optional<uint64_t> parse_rate(const std::string& text) {
   return uint64_t(std::llround(value));
 }
 
-}  // namespace mocast::wire
+}  // namespace mocast

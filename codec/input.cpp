@@ -1,4 +1,4 @@
-#include "codec/cli/input.h"
+#include "codec/input.h"
 
 #include <filesystem>
 #include <system_error>
@@ -10,17 +10,7 @@
 #include "codec/format_version.h"
 #include "common/sample.h"
 
-namespace mocast::cli {
-
-void add_read_options(CLI::App* command, ReadOptions& read) {
-  command
-      ->add_option_function<float>(
-          "--fps", [&read](float fps) { read.gltf_frame_rate = read.default_frame_rate = fps; },
-          "Frames per second: glTF bake rate, and the rate given to OBJ/PC2 input")
-      ->check(CLI::Range(0.001, 10000.0));
-  command->add_option("--md3-surface", read.md3_surface, "MD3 surface to take (-1 merges all)");
-  command->add_option("--connectivity", read.connectivity_obj, "OBJ giving the faces of a .pc2");
-}
+namespace mocast {
 
 bool is_sample_path(const std::string& path) { return path.rfind("sample:", 0) == 0; }
 
@@ -51,14 +41,6 @@ StatusOr<Animation> load_animation(const std::string& path, const ReadOptions& o
   return read_animation(path, options);
 }
 
-StatusOr<std::vector<uint8_t>> read_file_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return make_error(ErrorCode::kIo, "cannot open " + path);
-  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) return make_error(ErrorCode::kIo, "cannot read " + path);
-  return bytes;
-}
-
 bool is_mocast_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   char magic[sizeof(kContainerMagic)] = {};
@@ -81,4 +63,4 @@ uint64_t input_bytes(const std::string& path) {
   return ec ? 0 : uint64_t(size);
 }
 
-}  // namespace mocast::cli
+}  // namespace mocast
