@@ -7,7 +7,7 @@ packages=(
   build-essential cmake pkg-config git xz-utils
   libeigen3-dev libspectra-dev libboost-dev libprotobuf-dev protobuf-compiler
   libopenmesh-dev libglfw3-dev libglm-dev catch2 libimgui-dev libstb-dev libtinygltf-dev
-  nlohmann-json3-dev libzstd-dev libcli11-dev libdraco-dev libmeshoptimizer-dev
+  nlohmann-json3-dev libzstd-dev liblzma-dev libcli11-dev libdraco-dev libmeshoptimizer-dev
   libgl-dev libgl1-mesa-dri xvfb xauth python3 python3-matplotlib
 )
 

@@ -5,14 +5,17 @@ target_compile_definitions(bench_analysis PRIVATE
   MOCAST_DATA_DIR="${MOCAST_DATA_DIR}"
   MOCAST_TEST_DATA_DIR="${CMAKE_BINARY_DIR}/test-data")
 
-# mocast against quantised positions + zstd and Draco per frame (issue 4, "Measured side by
-# side"). Needs libdraco (Debian's libdraco-dev); skipped without it so the rest still builds.
+# mocast beside its anchors (issue 11): trajectory PCA, quantised positions + zstd, Draco, glTF
+# morph targets through meshoptimizer. Needs libdraco-dev, liblzma-dev and libmeshoptimizer-dev
+# (scripts/setup.sh installs them); skipped without them so the rest still builds.
 find_package(draco QUIET)
-if(draco_FOUND)
-  add_executable(bench_codec bench_codec.cpp)
+find_package(meshoptimizer QUIET)
+pkg_check_modules(LZMA QUIET IMPORTED_TARGET liblzma)
+if(draco_FOUND AND LZMA_FOUND AND meshoptimizer_FOUND)
+  add_executable(bench_codec bench_codec.cpp anchor_pca.cpp anchor_gltf.cpp)
   target_link_libraries(bench_codec PRIVATE mocast_codec mocast_common draco::draco PkgConfig::ZSTD
-                        nlohmann_json::nlohmann_json)
+                        PkgConfig::LZMA meshoptimizer::meshoptimizer nlohmann_json::nlohmann_json)
   target_compile_definitions(bench_codec PRIVATE MOCAST_TEST_DATA_DIR="${CMAKE_BINARY_DIR}/test-data")
 else()
-  message(STATUS "libdraco not found: bench_codec is not built")
+  message(STATUS "libdraco, liblzma or meshoptimizer not found: bench_codec is not built")
 endif()
