@@ -18,6 +18,7 @@
 #include "codec/connectivity.h"
 #include "codec/gft.h"
 #include "codec/mesh_graph.h"
+#include "codec/stream_header.h"
 #include "common/bytes.h"
 #include "common/metrics.h"
 
@@ -117,19 +118,13 @@ Status prepare(const Animation& anim, int threads, Shared& s) {
   MOCAST_ASSIGN_OR_RETURN(AnalysisResult analysis, analyze(s.coded, ao));
   const Cluster& cluster = analysis.clusters.at(0);
   for (const Segment& seg : cluster.segments) s.segments.push_back(seg.vertices);
-  // The segment map as the decoder needs it: run-length (label, run - 1) varints in traversal
-  // order, lzma.
-  ByteWriter map;
-  map.varint(s.segments.size());
-  const auto& labels = cluster.segment_of_vertex;
-  for (size_t v = 0; v < labels.size();) {
-    size_t run = 1;
-    while (v + run < labels.size() && labels[v + run] == labels[v]) ++run;
-    map.varint(labels[v]);
-    map.varint(run - 1);
-    v += run;
-  }
-  s.map_bytes = lzma_compress(map.data()).size() + 4;  // + varint raw and packed sizes
+  // The segment map as the decoder needs it, in mocast's own MAPS format (codec/FORMAT.md) for
+  // one cluster: run-length labels in traversal order, the classes, no block planes; zstd.
+  StreamMaps maps;
+  maps.cluster_of_frame.assign(s.F, 0);
+  maps.labels.push_back(cluster.segment_of_vertex);
+  for (const Segment& seg : cluster.segments) maps.classes.push_back(seg.motion_class);
+  s.map_bytes = write_maps(maps).size();
 
   const VertexAdjacency adjacency = build_vertex_adjacency(s.N, s.coded.triangles);
   std::vector<const std::vector<uint32_t>*> lists;
@@ -154,33 +149,24 @@ struct Decomposition {
 // Row of (vertex v, axis a) in the matrix of a row kind.
 inline uint32_t row_of(bool per_coordinate, uint32_t v, int a) { return per_coordinate ? 3 * v + a : v; }
 
-// Spectral order: segment, then axis (coordinate rows only), then spectral index.
-void gft_forward(const Shared& s, bool per_coordinate, const Eigen::MatrixXd& c, Eigen::MatrixXd& out) {
-  out.resize(c.rows(), c.cols());
+// The per-segment GFT of the columns of `in` (rows of a row kind) into spectral order (segment,
+// then axis for coordinate rows, then spectral index), or back with `inverse`.
+void gft_apply(const Shared& s, bool per_coordinate, bool inverse, const Eigen::MatrixXd& in, Eigen::MatrixXd& out) {
+  out.resize(in.rows(), in.cols());
   uint32_t at = 0;
   const int axes = per_coordinate ? 3 : 1;
   for (size_t g = 0; g < s.segments.size(); ++g) {
     const auto& verts = s.segments[g];
     const Eigen::Index n = Eigen::Index(verts.size());
     for (int a = 0; a < axes; ++a) {
-      Eigen::MatrixXd block(n, c.cols());
-      for (Eigen::Index i = 0; i < n; ++i) block.row(i) = c.row(row_of(per_coordinate, verts[i], a));
-      out.middleRows(at, n).noalias() = s.gft[g].transpose() * block;
-      at += uint32_t(n);
-    }
-  }
-}
-
-void gft_inverse(const Shared& s, bool per_coordinate, const Eigen::MatrixXd& spec, Eigen::MatrixXd& out) {
-  out.resize(spec.rows(), spec.cols());
-  uint32_t at = 0;
-  const int axes = per_coordinate ? 3 : 1;
-  for (size_t g = 0; g < s.segments.size(); ++g) {
-    const auto& verts = s.segments[g];
-    const Eigen::Index n = Eigen::Index(verts.size());
-    for (int a = 0; a < axes; ++a) {
-      const Eigen::MatrixXd block = s.gft[g] * spec.middleRows(at, n);
-      for (Eigen::Index i = 0; i < n; ++i) out.row(row_of(per_coordinate, verts[i], a)) = block.row(i);
+      if (inverse) {
+        const Eigen::MatrixXd block = s.gft[g] * in.middleRows(at, n);
+        for (Eigen::Index i = 0; i < n; ++i) out.row(row_of(per_coordinate, verts[i], a)) = block.row(i);
+      } else {
+        Eigen::MatrixXd block(n, in.cols());
+        for (Eigen::Index i = 0; i < n; ++i) block.row(i) = in.row(row_of(per_coordinate, verts[i], a));
+        out.middleRows(at, n).noalias() = s.gft[g].transpose() * block;
+      }
       at += uint32_t(n);
     }
   }
@@ -234,7 +220,7 @@ Decomposition decompose(const Shared& s, bool per_coordinate, bool subtract_mean
     d.sigma(j) = std::sqrt(e);
     d.residual[j + 1] = std::max(0.0, d.residual[j] - e);
   }
-  if (need_spectral) gft_forward(s, per_coordinate, d.coef, d.spectral);
+  if (need_spectral) gft_apply(s, per_coordinate, false, d.coef, d.spectral);
   return d;
 }
 
@@ -441,7 +427,7 @@ StatusOr<std::vector<float>> decode(const Shared& s, const Coded& c) {
   if (mr.left() || cr.left()) return make_error(ErrorCode::kCorrupt, "pca streams have trailing bytes");
   Eigen::MatrixXd coefficients;
   if (gft)
-    gft_inverse(s, per_coordinate, values, coefficients);
+    gft_apply(s, per_coordinate, true, values, coefficients);
   else
     coefficients = std::move(values);
   const Eigen::MatrixXd x = coefficients * basis.transpose();
@@ -533,26 +519,16 @@ PcaPoint search(const Shared& s, const Decomposition& d, const PcaLayout& layout
   Eval e_best = grid[best_i].second;
   for (int guard = 0; guard < 64; ++guard) {
     const uint32_t a = (lo_k + k_best) / 2, b = (k_best + hi_k + 1) / 2;
-    if (a > lo_k && a < k_best) {
-      const Eval e = eval(a, 1.0);
-      if (e.bytes < e_best.bytes) {
-        hi_k = k_best;
-        k_best = a;
-        e_best = e;
-      } else {
-        lo_k = a;
-      }
-    } else if (b > k_best && b < hi_k) {
-      const Eval e = eval(b, 1.0);
-      if (e.bytes < e_best.bytes) {
-        lo_k = k_best;
-        k_best = b;
-        e_best = e;
-      } else {
-        hi_k = b;
-      }
+    const bool left = a > lo_k && a < k_best;
+    if (!left && !(b > k_best && b < hi_k)) break;
+    const uint32_t k = left ? a : b;
+    const Eval e = eval(k, 1.0);
+    if (e.bytes < e_best.bytes) {
+      (left ? hi_k : lo_k) = k_best;
+      k_best = k;
+      e_best = e;
     } else {
-      break;
+      (left ? lo_k : hi_k) = k;
     }
   }
   // Basis precision: hill-climb the ratio of the basis step to the coefficient step.

@@ -17,7 +17,7 @@
 //   4. Each vertex's (row's) k coefficients c = X v_j, optionally transformed per segment by the
 //      canonical GFT (codec/gft.h) over mocast's own segmentation (codec/analysis.h, one cluster,
 //      automatic S; the decoder rebuilds the bases from connectivity and the segment map, so the
-//      segment map is counted: run-length varints in traversal order, lzma), then uniform
+//      segment map is counted: mocast's MAPS section for one cluster), then uniform
 //      quantisation with step q_c (rounding to nearest).
 //   5. Integers as zigzag varints, component-major (basis and mean: time differences within each
 //      coordinate block), two raw LZMA2 streams (liblzma preset 9 | extreme, the xz -9e settings,

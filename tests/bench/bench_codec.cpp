@@ -453,6 +453,30 @@ void configure_draco(draco::Encoder& enc, int bits, int speed) {
 
 constexpr int kProbeBits = 24;
 
+// Encodes `mesh` with the bench's options and decodes it again; false with `error` naming `what`.
+bool draco_round_trip(const draco::Mesh& mesh, int bits, int speed, const char* what, size_t* bytes,
+                      std::unique_ptr<draco::Mesh>& decoded, std::string* error) {
+  draco::Encoder enc;
+  configure_draco(enc, bits, speed);
+  draco::EncoderBuffer buffer;
+  const draco::Status st = enc.EncodeMeshToBuffer(mesh, &buffer);
+  if (!st.ok()) {
+    *error = std::string("draco encode (") + what + "): " + st.error_msg_string();
+    return false;
+  }
+  if (bytes) *bytes = buffer.size();
+  draco::DecoderBuffer in;
+  in.Init(buffer.data(), buffer.size());
+  draco::Decoder dec;
+  auto decoded_or = dec.DecodeMeshFromBuffer(&in);
+  if (!decoded_or.ok()) {
+    *error = std::string("draco decode (") + what + "): " + decoded_or.status().error_msg_string();
+    return false;
+  }
+  decoded = std::move(decoded_or).value();
+  return true;
+}
+
 // Decoded point -> original vertex. Edgebreaker numbers points in its traversal order, which
 // depends on connectivity and the coder options but not on the positions; so the same mesh with
 // each vertex moved to (index, 0, 0) and quantised finely enough (24 bits: a step far below 1
@@ -462,23 +486,8 @@ constexpr int kProbeBits = 24;
 bool draco_point_map(const Animation& anim, int speed, std::vector<uint32_t>& map, std::string* error) {
   DracoMeshBuilder builder(anim);
   builder.set_probe(anim);
-  draco::Encoder enc;
-  configure_draco(enc, kProbeBits, speed);
-  draco::EncoderBuffer buffer;
-  const draco::Status st = enc.EncodeMeshToBuffer(builder.mesh, &buffer);
-  if (!st.ok()) {
-    *error = "draco encode (probe): " + st.error_msg_string();
-    return false;
-  }
-  draco::DecoderBuffer in;
-  in.Init(buffer.data(), buffer.size());
-  draco::Decoder dec;
-  auto decoded_or = dec.DecodeMeshFromBuffer(&in);
-  if (!decoded_or.ok()) {
-    *error = "draco decode (probe): " + decoded_or.status().error_msg_string();
-    return false;
-  }
-  const std::unique_ptr<draco::Mesh> decoded = std::move(decoded_or).value();
+  std::unique_ptr<draco::Mesh> decoded;
+  if (!draco_round_trip(builder.mesh, kProbeBits, speed, "probe", nullptr, decoded, error)) return false;
   const draco::PointAttribute* pos = decoded->GetNamedAttribute(draco::GeometryAttribute::POSITION);
   map.resize(decoded->num_points());
   for (uint32_t p = 0; p < map.size(); ++p) {
@@ -503,20 +512,15 @@ bool draco_point_map(const Animation& anim, int speed, std::vector<uint32_t>& ma
 mocast::StatusOr<uint64_t> draco_connectivity_bytes(const Animation& anim, int bits, int speed) {
   DracoMeshBuilder builder(anim);
   builder.set_constant(anim);
-  draco::Encoder enc;
-  configure_draco(enc, bits, speed);
-  draco::EncoderBuffer buffer;
-  const draco::Status st = enc.EncodeMeshToBuffer(builder.mesh, &buffer);
-  if (!st.ok())
-    return mocast::make_error(mocast::ErrorCode::kInvalid, "draco encode (connectivity): " + st.error_msg_string());
+  std::unique_ptr<draco::Mesh> decoded;
+  std::string error;
+  size_t bytes = 0;
+  if (!draco_round_trip(builder.mesh, bits, speed, "connectivity", &bytes, decoded, &error))
+    return mocast::make_error(mocast::ErrorCode::kInvalid, error);
   // It must decode to the full mesh, else it is not the same connectivity.
-  draco::DecoderBuffer in;
-  in.Init(buffer.data(), buffer.size());
-  draco::Decoder dec;
-  auto decoded = dec.DecodeMeshFromBuffer(&in);
-  if (!decoded.ok() || decoded.value()->num_faces() != anim.num_triangles())
+  if (decoded->num_faces() != anim.num_triangles())
     return mocast::make_error(mocast::ErrorCode::kInvalid, "draco connectivity-only encode lost triangles");
-  return uint64_t(buffer.size());
+  return uint64_t(bytes);
 }
 
 DracoPoint run_draco(const Animation& anim, int bits, int speed) {
