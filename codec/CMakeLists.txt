@@ -1,11 +1,12 @@
 # mocast_decoder: everything a receiver needs and nothing else: the container and base-packet
 # sections, the stream layout, the temporal transform, SPIHT, the GFT bases, the connectivity
-# coder, the progressive decoder and the server's chunk filter. No encoder, no analysis, no
+# coder, the progressive decoder, the server's chunk filter and the stream policy every sender
+# and receiver shares (stream_policy.h). No encoder, no analysis, no
 # network, no GL: the WebAssembly build compiles exactly these sources (with mocast_common).
 set(MOCAST_DECODER_SOURCES
   chunk_filter.cpp connectivity.cpp container.cpp decoder.cpp format_version.cpp gft.cpp
   mesh_graph.cpp spiht.cpp stream_description.cpp stream_header.cpp stream_layout.cpp
-  temporal.cpp vertex_order.cpp)
+  stream_policy.cpp temporal.cpp vertex_order.cpp)
 list(TRANSFORM MOCAST_DECODER_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 add_library(mocast_decoder STATIC ${MOCAST_DECODER_SOURCES})
 target_link_libraries(mocast_decoder PUBLIC mocast_common Eigen3::Eigen Threads::Threads

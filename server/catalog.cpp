@@ -48,6 +48,13 @@ std::shared_ptr<const std::vector<uint8_t>> CatalogItem::chunk_payload(uint32_t 
   return slot;
 }
 
+std::shared_ptr<const std::vector<float>> CatalogItem::ready_kg_table(const FrameSkip& skip) const {
+  if (!skip.active()) return kg_table(skip);  // the RDTB column: no decoding
+  std::lock_guard lock(cache_mutex_);
+  auto it = kg_tables_.find(spacing_key(skip));
+  return it == kg_tables_.end() ? nullptr : it->second;
+}
+
 std::shared_ptr<const std::vector<float>> CatalogItem::kg_table(const FrameSkip& skip) const {
   const auto key = spacing_key(skip);
   {

@@ -44,6 +44,9 @@ class CatalogItem {
   // column without skipping): what the server reports and stops at. Computed once per
   // spacing pair, on first use (one SPIHT decode of the file), and kept.
   std::shared_ptr<const std::vector<float>> kg_table(const FrameSkip& skip) const;
+  // The same when it is at hand without decoding (computed before, or no active skipping),
+  // else null: an I/O thread asks this and leaves the decode to kg_table() on a worker.
+  std::shared_ptr<const std::vector<float>> ready_kg_table(const FrameSkip& skip) const;
 
   // Caches are keyed by the spacings served, not by the k a client sent: at most 8 x 8 keys,
   // however many different k1/k2 clients ask for.

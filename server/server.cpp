@@ -37,9 +37,10 @@ void ServerShared::session_closed(uint64_t id, const std::string& reason, uint64
 Server::Server(const Catalog& catalog, ServerOptions options)
     : acceptor_(io_), signals_(io_) {
   shared_.catalog = &catalog;
+  shared_.work = &work_;
   shared_.options = std::move(options);
   const double global = double(shared_.options.server_bandwidth_bps) / 8.0;
-  shared_.global_bucket.set_rate(global, std::clamp(global * 0.01, 1024.0, 65536.0));
+  shared_.global_bucket.set_rate(global, pacing_slice_bytes(global));
   wire::ServerMessage reply;
   for (const auto& item : catalog.items()) *reply.mutable_catalog()->add_entries() = item->entry();
   shared_.catalog_frame = wire::encode_frame(reply);
@@ -153,6 +154,7 @@ void Server::wait() {
   io_.stop();
   for (auto& t : threads_) t.join();
   threads_.clear();
+  work_.join();  // a KG table being computed finishes; its reply is dropped with io_
 }
 
 void Server::stop() {

@@ -69,6 +69,9 @@ struct ServerShared {
   ServerOptions options;
   SharedTokenBucket global_bucket;
   std::string catalog_frame;  // the Catalog reply, framed once
+  // Where sessions run work too long for an I/O thread (a frame-skipping KG table: a SPIHT
+  // decode of the whole file), so other sessions never wait for it. Owned by the Server.
+  boost::asio::thread_pool* work = nullptr;
   std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
 
   void log(const std::string& line) const;
@@ -113,6 +116,7 @@ class Server {
 
   ServerShared shared_;
   boost::asio::io_context io_;
+  boost::asio::thread_pool work_{1};  // after io_: its jobs post back to io_, so it goes first
   boost::asio::ip::tcp::acceptor acceptor_;
   boost::asio::signal_set signals_;
   std::vector<std::thread> threads_;

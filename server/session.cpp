@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "proto/framing.h"
+#include "proto/stream_end.h"
 
 namespace mocast::server {
 
@@ -15,23 +16,7 @@ namespace {
 
 constexpr auto kWatchdogPeriod = std::chrono::milliseconds(200);
 
-const char* reason_name(wire::EndOfStream::Reason reason) {
-  switch (reason) {
-    case wire::EndOfStream::COMPLETE: return "complete";
-    case wire::EndOfStream::QUALITY_REACHED: return "quality_reached";
-    case wire::EndOfStream::BUDGET_REACHED: return "budget_reached";
-    case wire::EndOfStream::STOPPED_BY_CLIENT: return "stopped_by_client";
-    default: return "unspecified";
-  }
-}
-
 double seconds(Session::Clock::duration d) { return std::chrono::duration<double>(d).count(); }
-
-// Pacing granularity: about 10 ms of data per write, within [1 KiB, 64 KiB], so a capped
-// stream arrives smoothly (the throttling experiments time individual chunks).
-size_t slice_for_rate(double bytes_per_s) {
-  return size_t(std::clamp(bytes_per_s * 0.01, 1024.0, 65536.0));
-}
 
 }  // namespace
 
@@ -85,7 +70,7 @@ void Session::read_header() {
     if (self->closed_ || self->closing_) return;
     if (ec) {
       if (ec == asio::error::eof || ec == asio::error::connection_reset) {
-        self->close(self->run_active_ ? "client disconnected mid-stream at chunk " + std::to_string(self->next_chunk_)
+        self->close(self->run_.active() ? "client disconnected mid-stream at chunk " + std::to_string(self->run_.next_chunk())
                                       : "client closed the connection");
       } else {
         self->close("read error: " + ec.message());
@@ -165,7 +150,7 @@ void Session::on_hello(const wire::Hello& hello) {
 }
 
 void Session::on_subscribe(const wire::Subscribe& s) {
-  if (run_active_) {
+  if (run_.active()) {
     send_error(wire::Error::BAD_STATE, "a stream is running; Stop it and wait for EndOfStream before subscribing again");
     return;
   }
@@ -186,21 +171,30 @@ void Session::on_subscribe(const wire::Subscribe& s) {
   }
   item_ = item;
   skip_ = FrameSkip{std::max(1u, s.k1()), std::max(1u, s.k2())};
-  kg_after_ = item->kg_table(skip_);
-  target_kg_ = s.target_kg();
-  byte_budget_ = s.byte_budget();
   set_bandwidth(s.bandwidth_bps());
-  next_chunk_ = s.resume_from_chunk();
-  bytes_sent_ = 0;
-  chunks_sent_ = 0;
-  stop_requested_ = false;
-  quality_armed_ = true;  // a resumed client may already hold a chunk that meets the target
+  run_ = StreamRun(item->chunk_count(), StreamLimits{s.target_kg(), s.byte_budget()}, s.resume_from_chunk());
   payload_active_ = false;
-  run_active_ = true;
+  kg_after_ = item->ready_kg_table(skip_);
+  if (kg_after_) {
+    run_.set_kg_after(*kg_after_);
+  } else {
+    // The first session of a new spacing pair: the table takes a SPIHT decode of the file, done
+    // on the server's worker; the stream starts when it is back (Stop and settings queue meanwhile).
+    asio::post(*shared_.work, [self = shared_from_this(), item, skip = skip_] {
+      auto table = item->kg_table(skip);
+      asio::post(self->socket_.get_executor(), [self, item, table] {
+        if (self->closed_ || self->item_ != item) return;
+        self->kg_after_ = table;
+        self->run_.set_kg_after(*table);
+        self->pump();
+      });
+    });
+  }
   run_started_ = Clock::now();
   std::ostringstream line;
-  line << "subscribe name=" << item->name() << " k1=" << skip_.k1 << " k2=" << skip_.k2 << " target_kg=" << target_kg_
-       << " budget=" << byte_budget_ << " bandwidth_bps=" << bandwidth_bps_ << " resume_from=" << next_chunk_;
+  line << "subscribe name=" << item->name() << " k1=" << skip_.k1 << " k2=" << skip_.k2
+       << " target_kg=" << run_.limits().target_kg << " budget=" << run_.limits().byte_budget
+       << " bandwidth_bps=" << bandwidth_bps_ << " resume_from=" << run_.next_chunk();
   log(line.str());
   pump();
 }
@@ -208,8 +202,8 @@ void Session::on_subscribe(const wire::Subscribe& s) {
 void Session::on_stop() {
   // Takes effect at the next chunk boundary so the client only ever holds whole chunks. A Stop
   // with nothing running is a no-op (the client may race an EndOfStream).
-  if (run_active_) {
-    stop_requested_ = true;
+  if (run_.active()) {
+    run_.request_stop();
     pump();
   }
 }
@@ -219,15 +213,11 @@ void Session::on_continue() {
     send_error(wire::Error::BAD_STATE, "Continue before Subscribe");
     return;
   }
-  if (run_active_) {
-    stop_requested_ = false;  // a Stop not yet in effect is cancelled
-    return;
-  }
-  run_active_ = true;
-  // The client asked for more: at least one chunk goes before the quality rule applies again.
-  quality_armed_ = false;
+  const bool was_active = run_.active();
+  run_.continue_run();
+  if (was_active) return;
   run_started_ = Clock::now();
-  log("continue from chunk " + std::to_string(next_chunk_));
+  log("continue from chunk " + std::to_string(run_.next_chunk()));
   pump();
 }
 
@@ -237,12 +227,13 @@ void Session::on_update(const wire::UpdateSettings& u) {
       send_error(wire::Error::INVALID_ARGUMENT, "target_kg must be a finite number >= 0");
       return;
     }
-    target_kg_ = u.target_kg();
+    run_.limits().target_kg = u.target_kg();
   }
-  if (u.has_byte_budget()) byte_budget_ = u.byte_budget();
+  if (u.has_byte_budget()) run_.limits().byte_budget = u.byte_budget();
   if (u.has_bandwidth_bps()) set_bandwidth(u.bandwidth_bps());
   std::ostringstream line;
-  line << "settings target_kg=" << target_kg_ << " budget=" << byte_budget_ << " bandwidth_bps=" << bandwidth_bps_;
+  line << "settings target_kg=" << run_.limits().target_kg << " budget=" << run_.limits().byte_budget
+       << " bandwidth_bps=" << bandwidth_bps_;
   log(line.str());
   pump();
 }
@@ -252,11 +243,14 @@ void Session::on_update(const wire::UpdateSettings& u) {
 void Session::set_bandwidth(uint64_t bps) {
   bandwidth_bps_ = bps;
   const double rate = double(bps) / 8.0;
-  size_t slice = bps ? slice_for_rate(rate) : 0;
+  size_t slice = bps ? size_t(pacing_slice_bytes(rate)) : 0;
   const double global_rate = double(shared_.options.server_bandwidth_bps) / 8.0;
-  if (global_rate > 0) slice = slice ? std::min(slice, slice_for_rate(global_rate)) : slice_for_rate(global_rate);
+  if (global_rate > 0) {
+    const size_t global_slice = size_t(pacing_slice_bytes(global_rate));
+    slice = slice ? std::min(slice, global_slice) : global_slice;
+  }
   slice_bytes_ = slice;
-  bucket_.set_rate(rate, double(slice ? slice : 1));
+  bucket_.set_rate(rate, double(slice ? slice : 1), pace_seconds(Clock::now()));
 }
 
 void Session::enqueue(const wire::ServerMessage& message) { enqueue_frame(wire::encode_frame(message)); }
@@ -281,7 +275,8 @@ void Session::write_next() {
   const auto now = Clock::now();
   if (slice_bytes_ > 0) {
     n = std::min(n, slice_bytes_);
-    const double wait = std::max(bucket_.wait_for(double(n), now), shared_.global_bucket.wait_for(double(n), now));
+    const double wait =
+        std::max(bucket_.wait_for(double(n), pace_seconds(now)), shared_.global_bucket.wait_for(double(n), now));
     if (wait > 0) {
       pacing_ = true;
       pace_timer_.expires_after(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(wait)));
@@ -291,7 +286,7 @@ void Session::write_next() {
       });
       return;
     }
-    bucket_.take(double(n), now);
+    bucket_.take(double(n), pace_seconds(now));
     shared_.global_bucket.take(double(n), now);
   }
   writing_ = true;
@@ -325,12 +320,13 @@ void Session::pump() {
   // effect at the next chunk boundary rather than after a long queue drains at the capped rate.
   const size_t watermark = slice_bytes_ > 0 ? std::min(shared_.options.stream_queue_bytes, 2 * slice_bytes_)
                                             : shared_.options.stream_queue_bytes;
-  while (run_active_ && !closing_ && !closed_ && queued_bytes_ < watermark) {
+  while (run_.active() && kg_after_ && !closing_ && !closed_ && queued_bytes_ < watermark) {
     if (!payload_active_ && !start_next_payload()) break;
     const size_t offset = size_t(part_) * wire::kMaxPartBytes;
     const size_t length = std::min(wire::kMaxPartBytes, payload_size_ - offset);
     wire::ServerMessage message;
-    if (next_chunk_ == 0) {
+    const uint32_t next = run_.next_chunk();
+    if (next == 0) {
       wire::BasePacket* base = message.mutable_base();
       base->set_total_bytes(payload_size_);
       base->set_part(part_);
@@ -339,76 +335,58 @@ void Session::pump() {
       base->set_kg_after((*kg_after_)[0]);
     } else {
       wire::Chunk* chunk = message.mutable_chunk();
-      chunk->set_index(next_chunk_);
+      chunk->set_index(next);
       chunk->set_total_bytes(payload_size_);
       chunk->set_part(part_);
       chunk->set_part_count(part_count_);
       chunk->set_data(payload_data_ + offset, length);
-      chunk->set_kg_after((*kg_after_)[next_chunk_]);
-      chunk->set_significant_fraction(item_->rd_table()[next_chunk_].significant_fraction);
+      chunk->set_kg_after((*kg_after_)[next]);
+      chunk->set_significant_fraction(item_->rd_table()[next].significant_fraction);
     }
     enqueue(message);
     if (++part_ == part_count_) {
-      bytes_sent_ += payload_size_;
-      ++chunks_sent_;
-      ++next_chunk_;
+      run_.sent(payload_size_);
       payload_active_ = false;
       payload_hold_.reset();
-      quality_armed_ = true;
     }
   }
   write_next();
 }
 
 bool Session::start_next_payload() {
-  // Checked at every chunk boundary, in this order.
-  if (stop_requested_) {
-    end_run(wire::EndOfStream::STOPPED_BY_CLIENT);
+  const auto size_of = [this](uint32_t c) { return c == 0 ? item_->base_bytes() : item_->chunk_payload_size(c, skip_); };
+  if (const StreamEnd end = run_.next(size_of); end != StreamEnd::kNone) {
+    end_run(end);
     return false;
   }
-  if (next_chunk_ >= item_->chunk_count()) {
-    end_run(wire::EndOfStream::COMPLETE);
-    return false;
-  }
-  if (quality_armed_ && target_kg_ > 0 && next_chunk_ > 0 && (*kg_after_)[next_chunk_ - 1] <= target_kg_) {
-    end_run(wire::EndOfStream::QUALITY_REACHED);
-    return false;
-  }
-  const uint64_t size = next_chunk_ == 0 ? item_->base_bytes() : item_->chunk_payload_size(next_chunk_, skip_);
-  if (byte_budget_ > 0 && bytes_sent_ + size > byte_budget_) {
-    // Never exceeded: a chunk (or the base) that does not fit entirely is not started.
-    end_run(wire::EndOfStream::BUDGET_REACHED);
-    return false;
-  }
-  if (next_chunk_ == 0) {
+  const uint32_t next = run_.next_chunk();
+  if (next == 0) {
     payload_hold_.reset();
     payload_data_ = item_->file().data();
   } else {
-    payload_hold_ = item_->chunk_payload(next_chunk_, skip_);
+    payload_hold_ = item_->chunk_payload(next, skip_);
     payload_data_ = payload_hold_->data();
   }
-  payload_size_ = size_t(size);
+  payload_size_ = size_t(size_of(next));
   part_ = 0;
-  part_count_ = wire::part_count(size);
+  part_count_ = wire::part_count(payload_size_);
   payload_active_ = true;
   return true;
 }
 
-void Session::end_run(wire::EndOfStream::Reason reason) {
-  run_active_ = false;
-  stop_requested_ = false;
+void Session::end_run(StreamEnd reason) {
   wire::ServerMessage message;
   wire::EndOfStream* end = message.mutable_end();
-  end->set_reason(reason);
-  end->set_bytes_sent(bytes_sent_);
-  end->set_chunks_sent(chunks_sent_);
-  end->set_next_chunk(next_chunk_);
+  end->set_reason(wire::to_wire(reason));
+  end->set_bytes_sent(run_.bytes_sent());
+  end->set_chunks_sent(run_.chunks_sent());
+  end->set_next_chunk(run_.next_chunk());
   enqueue(message);
   last_activity_ = Clock::now();
   std::ostringstream line;
-  line << "end reason=" << reason_name(reason) << " name=" << item_->name() << " bytes=" << bytes_sent_
-       << " chunks=" << chunks_sent_ << " next_chunk=" << next_chunk_ << " duration=" << seconds(Clock::now() - run_started_)
-       << "s";
+  line << "end reason=" << stream_end_name(reason) << " name=" << item_->name() << " bytes=" << run_.bytes_sent()
+       << " chunks=" << run_.chunks_sent() << " next_chunk=" << run_.next_chunk()
+       << " duration=" << seconds(Clock::now() - run_started_) << "s";
   log(line.str());
 }
 
@@ -430,7 +408,7 @@ void Session::fail(wire::Error::Code code, const std::string& message) {
   closing_ = true;
   closing_since_ = Clock::now();
   closing_reason_ = "sent error " + wire::Error::Code_Name(code) + ": " + message;
-  run_active_ = false;
+  run_ = StreamRun();  // no more stream
   // Queued stream data is dropped (but not a frame already partly written, which would leave
   // the client mid-frame) so the error goes out right away.
   const bool keep_front = !queue_.empty() && (front_offset_ > 0 || writing_);
@@ -491,7 +469,7 @@ void Session::on_watchdog() {
       fail(wire::Error::TIMEOUT, "no Hello within the handshake timeout");
     } else if (reading_body_ && now - body_started_ > o.frame_timeout) {
       fail(wire::Error::TIMEOUT, "frame body not received within the frame timeout");
-    } else if (!run_active_ && queue_.empty() && now - last_activity_ > o.idle_timeout) {
+    } else if (!run_.active() && queue_.empty() && now - last_activity_ > o.idle_timeout) {
       fail(wire::Error::TIMEOUT, "idle for longer than the idle timeout");
     }
   }

@@ -19,6 +19,7 @@
 
 #include "proto/mocast.pb.h"
 #include "server/server.h"
+#include "codec/stream_policy.h"
 #include "server/token_bucket.h"
 
 namespace mocast::server {
@@ -55,7 +56,7 @@ class Session : public std::enable_shared_from_this<Session> {
   // Streaming.
   void pump();
   bool start_next_payload();  // false when the run ended instead
-  void end_run(wire::EndOfStream::Reason reason);
+  void end_run(StreamEnd reason);
 
   // Ending.
   void send_error(wire::Error::Code code, const std::string& message);  // not fatal
@@ -100,19 +101,13 @@ class Session : public std::enable_shared_from_this<Session> {
   std::string closing_reason_;  // for the close log line
   bool closed_ = false;
 
-  // Subscription and current run.
+  // Subscription and current run: what goes next and when the run ends is the shared
+  // stream policy's (codec/stream_policy.h), fed the KG table of the session's frame skipping.
   const CatalogItem* item_ = nullptr;
   FrameSkip skip_;
   std::shared_ptr<const std::vector<float>> kg_after_;  // per chunk, for skip_ (CatalogItem::kg_table)
-  double target_kg_ = 0;
-  uint64_t byte_budget_ = 0;
   uint64_t bandwidth_bps_ = 0;
-  bool run_active_ = false;
-  bool stop_requested_ = false;
-  bool quality_armed_ = false;  // may the chunk the client holds end the run for quality?
-  uint32_t next_chunk_ = 0;     // 0 = the base packet
-  uint64_t bytes_sent_ = 0;     // payload bytes of this subscription
-  uint32_t chunks_sent_ = 0;
+  StreamRun run_;
   Clock::time_point run_started_;
   // The payload being sent: parts [0, part_count_), next part_.
   const uint8_t* payload_data_ = nullptr;

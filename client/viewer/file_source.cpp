@@ -30,7 +30,6 @@ StatusOr<std::unique_ptr<FileSource>> FileSource::open(std::vector<uint8_t> file
   s->file_ = std::move(file);
   s->settings_ = settings;
   s->clock_ = clock ? std::move(clock) : Clock(steady_seconds);
-  s->last_time_ = s->clock_();
   s->restart(std::max(1u, settings.k1), std::max(1u, settings.k2));
   return s;
 }
@@ -65,12 +64,26 @@ std::vector<uint8_t> FileSource::payload(uint32_t i) const {
   return {file_.begin() + ptrdiff_t(e.offset), file_.begin() + ptrdiff_t(end)};
 }
 
-void FileSource::advance_clock() {
+void FileSource::set_link(bool drain) {
   const double now = clock_();
-  if (running_ && settings_.bandwidth_bps > 0 && next_ < payload_count()) {
-    credit_bytes_ += std::max(0.0, now - last_time_) * double(settings_.bandwidth_bps) / 8.0;
+  // The burst is the whole file: within a run the link banks what it carried, as a real link
+  // whose receiver reads the bytes as they come.
+  link_.set_rate(double(settings_.bandwidth_bps) / 8.0, double(std::max<size_t>(file_.size(), 1)), now);
+  if (drain) link_.drain(now);
+}
+
+void FileSource::end_run(StreamEnd end) {
+  committed_ = false;
+  end_pending_ = true;
+  switch (end) {
+    case StreamEnd::kComplete:
+      end_message_ = payload_count() == header_.chunk_count ? "complete" : "complete (the file is cut short)";
+      break;
+    case StreamEnd::kQualityReached: end_message_ = "quality reached"; break;
+    case StreamEnd::kBudgetReached: end_message_ = "byte budget reached"; break;
+    case StreamEnd::kStopped: end_message_ = "stopped by the viewer"; break;
+    case StreamEnd::kNone: break;
   }
-  last_time_ = now;
 }
 
 std::vector<SourceEvent> FileSource::poll() {
@@ -79,26 +92,27 @@ std::vector<SourceEvent> FileSource::poll() {
     // The link opens when the viewer starts asking, not when the file was read: a window
     // that takes a moment to appear must not find half the file already "arrived".
     polled_ = true;
-    last_time_ = clock_();
+    link_.drain(clock_());
   }
   if (filter_needed() && !skipping_ready() && !filter_error_) {
     if (skipping_job_.valid() && skipping_job_.wait_for(std::chrono::seconds(0)) == std::future_status::ready) {
       StatusOr<SkipPreparation> built = skipping_job_.get();
       if (built.ok()) {
         skipping_ = std::make_shared<const SkipPreparation>(std::move(built).value());
+        if (skipping_ready()) run_.set_kg_after(skipping_->kg_after);
       } else {
         filter_error_ = built.status();
       }
     }
     if (!skipping_ready() && !filter_error_ && !skipping_job_.valid()) start_skipping_job();  // k1/k2 changed meanwhile
     if (!skipping_ready() && !filter_error_) {
-      last_time_ = clock_();  // the link waits for the filter like a server preparing it
+      link_.drain(clock_());  // the link waits for the filter like a server preparing it
       return events;
     }
   }
   if (filter_error_) {
-    if (running_) {
-      running_ = false;
+    if (run_.active()) {
+      run_ = StreamRun();
       SourceEvent e;
       e.kind = SourceEvent::Kind::kError;
       e.fatal = true;
@@ -108,55 +122,40 @@ std::vector<SourceEvent> FileSource::poll() {
     return events;
   }
 
-  advance_clock();
-  const uint32_t count = payload_count();
-  if (stop_requested_ && credit_bytes_ <= 0) {
-    // Nothing in flight: "stop here" takes effect at once.
-    stop_requested_ = false;
-    running_ = false;
-    end_pending_ = true;
-    end_message_ = "stopped by the viewer";
-  }
-  while (running_ && next_ < count) {
-    const uint64_t size = payload_size(next_);
-    if (settings_.bandwidth_bps > 0) {
-      if (credit_bytes_ < double(size)) break;
-      credit_bytes_ -= double(size);
-    } else if (!events.empty()) {
+  const double now = clock_();
+  const auto size_of = [this](uint32_t i) { return payload_size(i); };
+  while (run_.active()) {
+    if (!committed_) {
       // Unlimited: one payload per poll, as fast as the viewer asks, so "stop here" (and the
       // chunk limit of screenshots) still lands between chunks.
-      break;
+      if (settings_.bandwidth_bps == 0 && !events.empty()) break;
+      if (const StreamEnd end = run_.next(size_of); end != StreamEnd::kNone) {
+        end_run(end);
+        break;
+      }
+      committed_ = true;
+    }
+    const uint32_t i = run_.next_chunk();
+    const uint64_t size = payload_size(i);
+    if (settings_.bandwidth_bps > 0) {
+      if (link_.tokens(now) < double(size)) break;
+      link_.take(double(size), now);
     }
     SourceEvent e;
-    e.kind = next_ == 0 ? SourceEvent::Kind::kBase : SourceEvent::Kind::kChunk;
-    e.chunk_index = next_;
-    e.payload = payload(next_);
-    e.kg_after = filter_needed() ? skipping_->kg_after[next_] : rd_[next_].kg_error;
+    e.kind = i == 0 ? SourceEvent::Kind::kBase : SourceEvent::Kind::kChunk;
+    e.chunk_index = i;
+    e.payload = payload(i);
+    e.kg_after = run_.kg_after(i);
     delivered_bytes_ += size;
-    ++next_;
+    run_.sent(size);
+    committed_ = false;
     events.push_back(std::move(e));
-    const float kg = events.back().kg_after;
-    if (next_ == count) {
-      running_ = false;
-      end_pending_ = true;
-      end_message_ = count == header_.chunk_count ? "complete" : "complete (the file is cut short)";
-    } else if (settings_.target_kg > 0 && kg <= settings_.target_kg) {
-      running_ = false;
-      end_pending_ = true;
-      end_message_ = "quality reached";
-    } else if (stop_requested_) {
-      stop_requested_ = false;
-      running_ = false;
-      end_pending_ = true;
-      end_message_ = "stopped by the viewer";
-    }
-    if (!running_) credit_bytes_ = 0;
   }
   if (end_pending_) {
     SourceEvent e;
     e.kind = SourceEvent::Kind::kEnd;
     e.message = end_message_;
-    e.complete = next_ >= count;
+    e.complete = run_.next_chunk() >= payload_count();
     events.push_back(std::move(e));
     end_pending_ = false;
   }
@@ -165,38 +164,44 @@ std::vector<SourceEvent> FileSource::poll() {
 
 uint64_t FileSource::bytes_received() const {
   uint64_t in_flight = 0;
-  if (running_ && settings_.bandwidth_bps > 0 && next_ < payload_count()) {
-    in_flight = uint64_t(std::min(std::max(credit_bytes_, 0.0), double(payload_size(next_))));
+  if (committed_ && settings_.bandwidth_bps > 0) {
+    const double carried = link_.tokens(clock_());
+    in_flight = uint64_t(std::min(std::max(carried, 0.0), double(payload_size(run_.next_chunk()))));
   }
   return delivered_bytes_ + in_flight;
 }
 
-void FileSource::stop() {
-  if (running_) stop_requested_ = true;
-}
+void FileSource::stop() { run_.request_stop(); }
 
 void FileSource::resume() {
-  stop_requested_ = false;
-  if (running_ || next_ >= payload_count()) return;
-  running_ = true;
-  last_time_ = clock_();
+  run_.cancel_stop();
+  if (run_.active() || run_.next_chunk() >= payload_count()) return;
+  run_.continue_run();
+  link_.drain(clock_());
 }
 
 void FileSource::update_settings(std::optional<double> target_kg, std::optional<uint64_t> bandwidth_bps) {
-  advance_clock();  // bytes carried so far count at the old rate
-  if (target_kg) settings_.target_kg = std::max(0.0, *target_kg);
-  if (bandwidth_bps) settings_.bandwidth_bps = *bandwidth_bps;
+  if (target_kg) settings_.target_kg = run_.limits().target_kg = std::max(0.0, *target_kg);
+  if (bandwidth_bps) {
+    settings_.bandwidth_bps = *bandwidth_bps;
+    set_link(false);  // bytes carried so far count at the old rate
+  }
 }
 
 void FileSource::restart(uint32_t k1, uint32_t k2) {
   settings_.k1 = std::max(1u, k1);
   settings_.k2 = std::max(1u, k2);
-  next_ = 0;
-  credit_bytes_ = 0;
-  running_ = true;
-  stop_requested_ = false;
+  run_ = StreamRun(payload_count(), StreamLimits{settings_.target_kg, 0}, 0);
+  if (!filter_needed()) {
+    std::vector<float> kg;
+    for (const RdEntry& r : rd_) kg.push_back(r.kg_error);
+    run_.set_kg_after(std::move(kg));
+  } else if (skipping_ready()) {
+    run_.set_kg_after(skipping_->kg_after);
+  }
+  committed_ = false;
   end_pending_ = false;
-  last_time_ = clock_();
+  set_link(true);
   if (filter_needed() && !skipping_ready() && !skipping_job_.valid() && !filter_error_) start_skipping_job();
 }
 

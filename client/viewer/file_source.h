@@ -18,6 +18,7 @@
 #include "codec/chunk_filter.h"
 #include "codec/container.h"
 #include "codec/stream_header.h"
+#include "codec/stream_policy.h"
 #include "common/status.h"
 
 namespace mocast::viewer {
@@ -51,8 +52,9 @@ class FileSource : public StreamSource {
   // Size of payload `i` as sent (0 = base), filtered when frame skipping is active.
   uint64_t payload_size(uint32_t i) const;
   std::vector<uint8_t> payload(uint32_t i) const;
-  // Moves simulated time forward to now, adding link credit while the stream runs.
-  void advance_clock();
+  // Sets the link's rate (and drains it when `drain`: a link that opens has carried nothing).
+  void set_link(bool drain);
+  void end_run(StreamEnd end);
   bool filter_needed() const { return settings_.k1 > 1 || settings_.k2 > 1; }
   // The filter and the KG table are ready for the current k1/k2.
   bool skipping_ready() const {
@@ -70,13 +72,14 @@ class FileSource : public StreamSource {
   SourceSettings settings_;
   Clock clock_;
 
-  uint32_t next_ = 0;         // next payload to deliver (0 = base)
-  bool running_ = true;       // false after stop, quality reached, or the end
-  bool stop_requested_ = false;  // "stop here": after the payload in flight
+  // What goes next and when a run ends: the shared stream policy, as a server's session
+  // decides it; the link is a token bucket at the session's bandwidth that a payload must
+  // have carried whole before it is delivered.
+  StreamRun run_;
+  bool committed_ = false;    // run_.next_chunk() was decided on and is on the link
   bool end_pending_ = false;  // a kEnd to report at the next poll
   std::string end_message_;
-  double credit_bytes_ = 0;   // carried by the link towards payload next_
-  double last_time_ = 0;
+  mutable TokenBucket link_;
   bool polled_ = false;
   uint64_t delivered_bytes_ = 0;  // whole payloads handed out, over all restarts
 
