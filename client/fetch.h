@@ -1,6 +1,7 @@
 // A whole progressive fetch: connect, subscribe, decode every payload as it arrives, and on a
-// dropped connection reconnect and resume from the last complete chunk. Used by mocast-fetch,
-// the experiments and the tests; the viewer drives StreamClient itself.
+// dropped connection reconnect and resume from the last complete chunk (client/resuming_stream.h).
+// From a mocast-server (host, port, name) or a static file by HTTP range requests (url).
+// Used by mocast-fetch, the experiments and the tests.
 #pragma once
 
 #include <chrono>
@@ -9,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "client/chunk_stream.h"
 #include "client/stream_client.h"
 #include "codec/decoder.h"
 #include "common/status.h"
@@ -31,6 +33,7 @@ struct FetchOptions {
   std::string host = "127.0.0.1";
   uint16_t port = 0;
   std::string name;
+  std::string url;  // non-empty: http(s)://... of a .mocast file instead of host/port/name
   StreamSettings settings;
   int max_reconnects = 5;                      // reconnect attempts after a drop, in total
   std::chrono::milliseconds connect_timeout = 5s;
@@ -47,11 +50,13 @@ struct FetchResult {
   uint64_t bytes = 0;             // payload bytes over all connections
   uint32_t reconnects = 0;
   double total_ms = 0;
+  TransportStats transport;       // requests and header bytes (HTTP)
 };
 
 // Errors: kIo when the server cannot be reached (after the retries) or drops for good;
-// kInvalid for an unknown name or refused settings (the server's message); kVersion on a
-// protocol mismatch; a decoder error (kCorrupt, ...) when a payload does not decode.
+// kInvalid for an unknown name or refused settings (the server's message) or an HTTP 4xx;
+// kVersion on a protocol mismatch; the HTTP stream's errors (client/http_stream.h); a decoder
+// error (kCorrupt, ...) when a payload does not decode.
 StatusOr<FetchResult> fetch(const FetchOptions& options);
 
 }  // namespace mocast::client

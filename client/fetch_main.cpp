@@ -1,6 +1,9 @@
-// mocast-fetch: the headless client. Receives a sequence progressively, logs every payload's
-// arrival, writes the final reconstruction, and compares it with the original on request.
+// mocast-fetch: the headless client. Receives a sequence progressively from a mocast-server
+// (host:port name) or a static .mocast file on a web server (http[s]://host[:port]/path/name.mocast,
+// by range requests), logs every payload's arrival, writes the final reconstruction, and
+// compares it with the original on request.
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <string>
@@ -8,6 +11,7 @@
 #include <CLI/CLI.hpp>
 
 #include "client/fetch.h"
+#include "client/http_stream.h"
 #include "codec/input.h"
 #include "common/io.h"
 #include "common/metrics.h"
@@ -32,12 +36,13 @@ int exit_code(const mocast::Status& s) { return s.code() == mocast::ErrorCode::k
 
 int main(int argc, char** argv) {
   using namespace mocast;
-  CLI::App app{"mocast-fetch: receive a mesh animation progressively from a mocast-server"};
+  CLI::App app{"mocast-fetch: receive a mesh animation progressively from a mocast-server (host:port name)\n"
+               "or a .mocast file on any web server by range requests (http://host[:port]/path/name.mocast)"};
   std::string endpoint, name, bandwidth, out, log_path, original;
   client::FetchOptions options;
   bool list = false, quiet = false, force = false, json = false;
-  app.add_option("server", endpoint, "host:port of the server")->required();
-  app.add_option("name", name, "Catalog name of the sequence");
+  app.add_option("server", endpoint, "host:port of a mocast-server, or the http(s):// URL of a .mocast file")->required();
+  app.add_option("name", name, "Catalog name of the sequence (with host:port)");
   app.add_option("--target-kg", options.settings.target_kg, "Stop once the recorded KG error (percent) is at most this")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--budget", options.settings.byte_budget, "Byte budget of the payload (base + chunks)");
@@ -55,13 +60,23 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "Summary as one JSON object");
   CLI11_PARSE(app, argc, argv);
 
-  auto host_port = client::parse_host_port(endpoint);
-  if (!host_port.ok()) {
-    std::cerr << "mocast-fetch: " << host_port.status().message() << "\n";
-    return 1;
+  const bool http = client::is_http_url(endpoint);
+  if (http) {
+    if (list || !name.empty()) {
+      std::cerr << "mocast-fetch: a URL names one file: no sequence name and no --list with " << endpoint << "\n";
+      return 1;
+    }
+    options.url = endpoint;
+    name = client::url_sequence_name(endpoint);
+  } else {
+    auto host_port = client::parse_host_port(endpoint);
+    if (!host_port.ok()) {
+      std::cerr << "mocast-fetch: " << host_port.status().message() << " (or an http:// URL)\n";
+      return 1;
+    }
+    options.host = host_port->first;
+    options.port = host_port->second;
   }
-  options.host = host_port->first;
-  options.port = host_port->second;
   if (!bandwidth.empty()) {
     const auto rate = parse_rate(bandwidth);
     if (!rate) {
@@ -93,6 +108,13 @@ int main(int argc, char** argv) {
   if (name.empty()) {
     std::cerr << "mocast-fetch: a sequence name is needed (or --list)\n";
     return 1;
+  }
+  std::error_code fs_error;
+  if (!out.empty() && !force && std::filesystem::exists(out, fs_error) &&
+      !(std::filesystem::is_directory(out, fs_error) && std::filesystem::is_empty(out, fs_error))) {
+    // Checked before any transfer: a long fetch must not end in a refusal.
+    std::cerr << "mocast-fetch: " << out << " exists (use --force to overwrite)\n";
+    return 2;
   }
   options.name = name;
 
@@ -155,14 +177,19 @@ int main(int argc, char** argv) {
   const uint32_t chunks = r.decoder.is_open() ? r.decoder.chunks_received() : 0;
   if (json) {
     std::printf("{\"name\":\"%s\",\"reason\":\"%s\",\"bytes\":%llu,\"chunks\":%u,\"reconnects\":%u,\"total_ms\":%.1f,"
-                "\"kg_reported\":%.6f,\"kg_true\":%.6f}\n",
+                "\"kg_reported\":%.6f,\"kg_true\":%.6f,\"requests\":%llu,\"header_bytes\":%llu,\"body_bytes\":%llu}\n",
                 name.c_str(), reason_name(r.reason), (unsigned long long)r.bytes, chunks, r.reconnects, r.total_ms,
-                double(reported), true_kg);
+                double(reported), true_kg, (unsigned long long)r.transport.requests,
+                (unsigned long long)r.transport.header_bytes, (unsigned long long)r.transport.body_bytes);
   } else {
     std::printf("%s: %s, %u chunks, %llu bytes, %.1f ms, reported KG %.4f%%", name.c_str(), reason_name(r.reason), chunks,
                 (unsigned long long)r.bytes, r.total_ms, double(reported));
     if (true_kg >= 0) std::printf(", true KG %.4f%%", true_kg);
     if (r.reconnects) std::printf(", %u reconnects", r.reconnects);
+    if (http) {
+      std::printf(", %llu requests, %llu header bytes", (unsigned long long)r.transport.requests,
+                  (unsigned long long)r.transport.header_bytes);
+    }
     std::printf("\n");
   }
   return 0;

@@ -21,6 +21,25 @@
 
 namespace mocast {
 
+// A byte range [begin, end) within one CHNK section.
+struct ByteRange {
+  uint64_t begin = 0, end = 0;
+};
+
+// One refinement chunk as a session with frame skipping `skip` receives it, from the chunk's
+// header (read_chunk_header, with the lane table) and its section length: what ChunkFilter
+// sends, and what a range client (HTTP) fetches to rebuild the same bytes.
+// - The ranges of the section the payload is built from: the header and the lanes the
+//   session receives, adjacent ones merged (at most the header plus two: a class's sent lanes
+//   are its coarsest levels, which are adjacent); the whole section when nothing is dropped.
+std::vector<ByteRange> sent_chunk_ranges(const ChunkHeader& header, uint64_t length, const FrameSkip& skip);
+// - The size of the payload.
+uint64_t sent_chunk_size(const ChunkHeader& header, uint64_t length, const FrameSkip& skip);
+// - The payload, from the section's bytes (`section`, `length` bytes; only sent_chunk_ranges()
+//   are read, the rest may hold anything).
+std::vector<uint8_t> sent_chunk(const uint8_t* section, uint64_t length, const ChunkHeader& header,
+                                const FrameSkip& skip);
+
 class ChunkFilter {
  public:
   // Reads the index, base sections and chunk headers of `file` (a whole .mocast file; untrusted
@@ -52,8 +71,6 @@ class ChunkFilter {
     uint64_t offset = 0, length = 0;  // the CHNK section in the file
     ChunkHeader header;               // with the lane table; not read for the base chunk
   };
-  static ChunkHeader filtered_header(const ChunkHeader& original, const FrameSkip& skip);
-
   uint64_t file_bytes_ = 0;
   std::vector<ChunkLanes> chunks_;
 };

@@ -9,6 +9,7 @@ packages=(
   libopenmesh-dev libglfw3-dev libglm-dev catch2 libimgui-dev libstb-dev libtinygltf-dev
   nlohmann-json3-dev libzstd-dev liblzma-dev libcli11-dev libdraco-dev libmeshoptimizer-dev
   libgl-dev libgl1-mesa-dri xvfb xauth python3 python3-matplotlib
+  libcurl4-openssl-dev nginx
 )
 
 missing=()

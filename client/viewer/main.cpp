@@ -2,6 +2,7 @@
 //
 //   mocast-view <file.mocast> [--bandwidth 4.49M]   an encoded file, as if arriving at that rate
 //   mocast-view <host:port> <name>                  a sequence from mocast-server
+//   mocast-view http://host[:port]/path/name.mocast a file on any web server, by range requests
 //
 // Exit codes: 0 done, 1 usage, 2 data or runtime error (bad file, unreachable server, unknown
 // name, no window, a screenshot that could not be taken).
@@ -12,6 +13,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "client/http_stream.h"
 #include "client/stream_client.h"
 #include "client/viewer/file_source.h"
 #include "client/viewer/network_source.h"
@@ -35,6 +37,7 @@ int main(int argc, char** argv) {
   CLI::App cli{"mocast-view: watch a mesh animation refine as bits arrive.\n"
                "  mocast-view <file.mocast> [--bandwidth 4.49M]\n"
                "  mocast-view <host:port> <name>\n"
+               "  mocast-view http://host[:port]/path/name.mocast\n"
                "Keys: space pause, left/right step (shift: 10), C colouring, F follow the mesh, R reset view, Esc quit.\n"
                "Mouse: left drag orbit, right/middle or shift+left drag pan, wheel zoom."};
   std::string target, name, bandwidth, screenshot, size = "1280x720", color = "shaded";
@@ -44,7 +47,8 @@ int main(int argc, char** argv) {
   uint64_t frames = 0;
   int threads = 0;
   bool no_panel = false;
-  cli.add_option("source", target, "An encoded .mocast file, or host:port of a mocast-server")->required();
+  cli.add_option("source", target, "An encoded .mocast file, host:port of a mocast-server, or the http(s):// URL of a .mocast file")
+      ->required();
   cli.add_option("name", name, "Catalog name of the sequence (with host:port)");
   cli.add_option("--bandwidth", bandwidth, "Bandwidth cap in bits/s (k/M/G suffixes, e.g. 4.49M); 0 = none");
   cli.add_option("--target-kg", target_kg, "Quality target: stop once the stream reports this KG error (percent)")
@@ -94,7 +98,13 @@ int main(int argc, char** argv) {
   // The source first: a bad file, an unreachable server or an unknown name is reported
   // before any window opens.
   std::unique_ptr<StreamSource> source;
-  if (!name.empty()) {
+  if (client::is_http_url(target)) {
+    if (!name.empty()) return fail("a URL names one file: no sequence name with " + target, 1);
+    StatusOr<std::unique_ptr<NetworkSource>> net = NetworkSource::open_url(target, settings);
+    if (!net.ok()) return fail(net.status().message(), 2);
+    source = std::move(net).value();
+    window.title = "mocast-view " + target;
+  } else if (!name.empty()) {
     StatusOr<std::pair<std::string, uint16_t>> hp = client::parse_host_port(target);
     if (!hp.ok()) return fail("'" + target + "' is not host:port (" + hp.status().message() + ")", 1);
     StatusOr<std::unique_ptr<NetworkSource>> net = NetworkSource::connect(hp->first, hp->second, name, settings);

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 
+#include "client/http_stream.h"
+
 namespace mocast::viewer {
 
 using namespace std::chrono_literals;
@@ -34,20 +36,14 @@ StatusOr<std::unique_ptr<NetworkSource>> NetworkSource::connect(const std::strin
                                                                 const std::string& name,
                                                                 const SourceSettings& settings,
                                                                 std::chrono::milliseconds timeout) {
-  std::unique_ptr<NetworkSource> s(new NetworkSource());
-  s->host_ = host;
-  s->port_ = port;
-  s->name_ = name;
-  s->settings_ = to_client(settings);
-  s->timeout_ = timeout;
-  s->client_ = std::make_unique<client::StreamClient>();
+  auto tcp = std::make_unique<client::TcpChunkStream>(host, port, name, timeout);
   const std::string where = host + ":" + std::to_string(port);
-  if (Status c = s->client_->connect(host, port, timeout); !c.ok()) {
+  if (Status c = tcp->connect(); !c.ok()) {
     return make_error(c.code(), "cannot reach the server " + where + ": " + c.message());
   }
   // Asking the catalog first turns an unknown name into a message that says what is there,
   // instead of a bare server error after the window is up.
-  StatusOr<std::vector<wire::CatalogEntry>> catalog = s->client_->list_catalog(timeout);
+  StatusOr<std::vector<wire::CatalogEntry>> catalog = tcp->client().list_catalog(timeout);
   if (!catalog.ok()) return catalog.status().with_context(where);
   std::string names;
   bool found = false;
@@ -59,7 +55,25 @@ StatusOr<std::unique_ptr<NetworkSource>> NetworkSource::connect(const std::strin
     return make_error(ErrorCode::kInvalid, "unknown sequence '" + name + "' on " + where + " (it serves: " +
                                                (names.empty() ? "nothing" : names) + ")");
   }
-  MOCAST_RETURN_IF_ERROR(s->client_->subscribe(name, s->settings_).with_context(where));
+  return begin(std::move(tcp), where + " / " + name, settings);
+}
+
+StatusOr<std::unique_ptr<NetworkSource>> NetworkSource::open_url(const std::string& url,
+                                                                 const SourceSettings& settings,
+                                                                 std::chrono::milliseconds timeout) {
+  return begin(std::make_unique<client::HttpChunkStream>(url, timeout), url, settings);
+}
+
+StatusOr<std::unique_ptr<NetworkSource>> NetworkSource::begin(std::unique_ptr<client::ChunkStream> transport,
+                                                              std::string label, const SourceSettings& settings) {
+  std::unique_ptr<NetworkSource> s(new NetworkSource());
+  s->label_ = std::move(label);
+  s->settings_ = to_client(settings);
+  s->transport_ = transport.get();
+  client::ResumeOptions resume;
+  resume.retry_first_connect = false;  // an unreachable server is reported before the window opens
+  s->stream_ = std::make_unique<client::ResumingStream>(std::move(transport), resume);
+  MOCAST_RETURN_IF_ERROR(s->stream_->start(s->settings_).with_context(s->label_));
   NetworkSource* self = s.get();
   s->thread_ = std::thread([self] { self->run(); });
   return s;
@@ -67,6 +81,7 @@ StatusOr<std::unique_ptr<NetworkSource>> NetworkSource::connect(const std::strin
 
 NetworkSource::~NetworkSource() {
   quit_ = true;
+  transport_->interrupt();
   if (thread_.joinable()) thread_.join();
 }
 
@@ -75,29 +90,17 @@ void NetworkSource::push(SourceEvent event, uint32_t epoch) {
   events_.emplace_back(epoch, std::move(event));
 }
 
-Status NetworkSource::reconnect(uint32_t resume) {
-  bytes_before_ += client_->payload_bytes();
-  bytes_now_ = 0;
-  client_->close();
-  MOCAST_RETURN_IF_ERROR(client_->connect(host_, port_, timeout_));
-  return client_->subscribe(name_, settings_, resume);
-}
-
 void NetworkSource::run() {
-  uint32_t delivered = 0;  // payloads of the current stream: the resume point after a drop
-  uint32_t chunk_count = 0;
-  bool run_ended = false;  // an EndOfStream came: the server waits for Continue
-  bool dead = false;       // a fatal error: only restart() revives the source
-  int reconnects = 0;
+  bool dead = false;  // a fatal error: only restart() revives the source
   uint32_t epoch = 0;
-  auto fail = [&](const std::string& message) {
+  auto fail = [&](const Status& s) {
     SourceEvent e;
     e.kind = SourceEvent::Kind::kError;
     e.fatal = true;
-    e.message = message;
+    e.message = s.code() == ErrorCode::kIo ? "lost " + stream_->where() + ": " + s.message() : s.to_string();
     push(std::move(e), epoch);
     dead = true;
-    client_->close();
+    stream_->close();
   };
   while (!quit_) {
     std::deque<Command> commands;
@@ -108,53 +111,37 @@ void NetworkSource::run() {
     for (const Command& c : commands) {
       Status s;
       switch (c.kind) {
-        case Command::Kind::kStop:
-          if (client_->connected()) s = client_->stop();
-          break;
+        case Command::Kind::kStop: s = stream_->stop(); break;
         case Command::Kind::kContinue:
-          if (dead) break;
-          run_ended = false;
-          // An idle server may have closed a stopped session: reconnect where we were.
-          s = client_->connected() ? client_->continue_stream() : reconnect(delivered);
+          if (!dead) s = stream_->continue_stream();
           break;
-        case Command::Kind::kSettings:
-          if (c.target_kg) settings_.target_kg = *c.target_kg;
-          if (c.bandwidth_bps) settings_.bandwidth_bps = *c.bandwidth_bps;
-          if (client_->connected()) s = client_->update_settings(c.target_kg, std::nullopt, c.bandwidth_bps);
-          break;
+        case Command::Kind::kSettings: s = stream_->update_settings(c.target_kg, c.bandwidth_bps); break;
         case Command::Kind::kRestart:
           epoch = c.epoch;
           settings_.k1 = std::max(1u, c.k1);
           settings_.k2 = std::max(1u, c.k2);
-          // A fresh connection: the old subscription's frames must not reach the new decoder.
-          delivered = 0;
-          run_ended = false;
+          bytes_before_ += stream_->payload_bytes();
+          bytes_now_ = 0;
           dead = false;
-          reconnects = 0;
           resubscribing_ = true;
-          s = reconnect(0);
+          s = stream_->start(settings_);  // a fresh connection: nothing of the old stream reaches the new decoder
           resubscribing_ = false;
           break;
       }
-      if (!s.ok()) fail("lost the server " + host_ + ":" + std::to_string(port_) + ": " + s.message());
+      if (c.kind == Command::Kind::kSettings) {
+        if (c.target_kg) settings_.target_kg = *c.target_kg;
+        if (c.bandwidth_bps) settings_.bandwidth_bps = *c.bandwidth_bps;
+      }
+      if (!s.ok()) fail(s);
     }
-    if (dead || !client_->connected()) {
+    if (dead) {
       std::this_thread::sleep_for(20ms);
       continue;
     }
-    StatusOr<client::StreamEvent> next = client_->next_event(20ms);
-    bytes_now_ = client_->payload_bytes();
+    StatusOr<client::StreamEvent> next = stream_->next_event(20ms);
+    bytes_now_ = stream_->payload_bytes();
     if (!next.ok()) {
-      const Status& s = next.status();
-      const bool more = chunk_count == 0 || delivered < chunk_count;
-      if (s.code() == ErrorCode::kIo && run_ended) continue;  // reconnect on Continue
-      if (s.code() == ErrorCode::kIo && more && reconnects < 5) {
-        ++reconnects;
-        std::this_thread::sleep_for(std::chrono::milliseconds(100 << std::min(reconnects, 4)));
-        if (reconnect(delivered).ok()) continue;
-      }
-      fail(s.code() == ErrorCode::kIo ? "lost the server " + host_ + ":" + std::to_string(port_) + ": " + s.message()
-                                      : s.to_string());
+      if (!quit_) fail(next.status());
       continue;
     }
     client::StreamEvent& ev = *next;
@@ -164,19 +151,15 @@ void NetworkSource::run() {
         continue;
       case client::StreamEvent::Kind::kBase:
         out.kind = SourceEvent::Kind::kBase;
-        delivered = 1;
         break;
       case client::StreamEvent::Kind::kChunk:
         out.kind = SourceEvent::Kind::kChunk;
         out.chunk_index = ev.chunk_index;
-        delivered = ev.chunk_index + 1;
         break;
       case client::StreamEvent::Kind::kEnd:
         out.kind = SourceEvent::Kind::kEnd;
         out.message = reason_text(ev.end.reason());
         out.complete = ev.end.reason() == wire::EndOfStream::COMPLETE;
-        if (out.complete) chunk_count = ev.end.next_chunk();
-        run_ended = true;
         break;
       case client::StreamEvent::Kind::kError:
         out.kind = SourceEvent::Kind::kError;
@@ -187,7 +170,7 @@ void NetworkSource::run() {
     out.kg_after = ev.kg_after;
     push(std::move(out), epoch);
   }
-  client_->close();
+  stream_->close();
 }
 
 std::vector<SourceEvent> NetworkSource::poll() {
@@ -223,8 +206,6 @@ void NetworkSource::restart(uint32_t k1, uint32_t k2) {
   commands_.push_back(Command{Command::Kind::kRestart, {}, {}, k1, k2, epoch_});
 }
 
-std::string NetworkSource::description() const {
-  return host_ + ":" + std::to_string(port_) + " / " + name_ + (resubscribing_ ? " (reconnecting)" : "");
-}
+std::string NetworkSource::description() const { return label_ + (resubscribing_ ? " (reconnecting)" : ""); }
 
 }  // namespace mocast::viewer
