@@ -39,3 +39,11 @@ add_executable(test_decoder_only decoder_only_test.cpp $<TARGET_OBJECTS:mocast_c
 target_link_libraries(test_decoder_only PRIVATE mocast_decoder mocast_common Catch2::Catch2)
 target_compile_definitions(test_decoder_only PRIVATE MOCAST_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
 catch_discover_tests(test_decoder_only PROPERTIES TIMEOUT 120)
+
+# Streaming over HTTP from a real nginx (scripts/nginx_serve.sh), compared with the TCP
+# protocol: also needs the server and client libraries, and mocast-fetch run as a program.
+if(TARGET test_http AND TARGET mocast_server_lib AND TARGET mocast_client_lib)
+  target_link_libraries(test_http PRIVATE mocast_server_lib mocast_client_lib)
+  target_compile_definitions(test_http PRIVATE MOCAST_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts")
+  add_dependencies(test_http mocast-fetch)
+endif()

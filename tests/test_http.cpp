@@ -1,0 +1,453 @@
+// Streaming over HTTP range requests from a real nginx (scripts/nginx_serve.sh: an unprivileged
+// nginx with a temporary config on a free loopback port, started and stopped by each test),
+// against the TCP protocol from an in-process mocast-server and a local decode: bitwise equal
+// payloads and reconstructions, the same stops, frame skipping, resuming after nginx is killed
+// mid-stream, and every error case with its message and exit code (mocast-fetch run as a
+// program). Fails when nginx is missing: scripts/setup.sh installs it.
+#if __has_include("proto/mocast.pb.h")  // built only with the server or the viewer (proto/)
+
+#include <catch2/catch.hpp>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <utime.h>
+
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange without it under C++20
+#include <boost/asio.hpp>
+
+#include "client/fetch.h"
+#include "client/http_stream.h"
+#include "codec/chunk_filter.h"
+#include "codec/decoder.h"
+#include "codec/encoder.h"
+#include "common/sample.h"
+#include "server/catalog.h"
+#include "server/server.h"
+
+extern char** environ;
+
+using namespace mocast;
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+const std::string kScripts = MOCAST_SCRIPTS_DIR;
+
+std::vector<uint8_t> read_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+void write_bytes(const fs::path& p, const std::vector<uint8_t>& bytes) {
+  std::ofstream out(p, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+  REQUIRE(out.good());
+}
+
+// The golden file of the format in use and a sample encode with ten refinement chunks.
+const std::vector<uint8_t>& golden_file() {
+  static const std::vector<uint8_t> file = read_bytes(std::string(MOCAST_GOLDEN_DIR) + "/2.0/walker48.mocast");
+  return file;
+}
+
+const std::vector<uint8_t>& sample_file() {
+  static const std::vector<uint8_t> file = [] {
+    SampleOptions s;
+    s.walk_frames = 48;
+    s.idle_frames = 24;
+    s.walk_again_frames = 24;
+    s.gait_period = 12;
+    EncodeOptions o;
+    o.chunk_fraction = 0.1;
+    o.threads = 2;
+    auto encoded = encode_animation(make_sample_animation(s), o);
+    REQUIRE(encoded.ok());
+    return *encoded;
+  }();
+  return file;
+}
+
+const server::Catalog& catalog() {
+  static const server::Catalog c = [] {
+    server::Catalog cat;
+    for (const auto& [name, file] : {std::pair{"walker48", &golden_file()}, std::pair{"sample", &sample_file()}}) {
+      auto item = server::CatalogItem::make(name, *file);
+      REQUIRE(item.ok());
+      cat.add(std::move(item).value());
+    }
+    return cat;
+  }();
+  return c;
+}
+
+uint16_t free_port() {
+  boost::asio::io_context io;
+  boost::asio::ip::tcp::acceptor a(io, {boost::asio::ip::make_address("127.0.0.1"), 0});
+  return a.local_endpoint().port();
+}
+
+bool port_open(uint16_t port) {
+  boost::asio::io_context io;
+  boost::asio::ip::tcp::socket s(io);
+  boost::system::error_code ec;
+  s.connect({boost::asio::ip::make_address("127.0.0.1"), port}, ec);
+  return !ec;
+}
+
+pid_t spawn(const std::vector<std::string>& args, const std::string& out_path = "/dev/null") {
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, 2, (out_path + ".err").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<char*> argv;
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  REQUIRE(rc == 0);
+  return pid;
+}
+
+// Exit code of `pid`, waiting at most `limit` (then it is killed and -1 returned).
+int wait_exit(pid_t pid, std::chrono::milliseconds limit) {
+  const auto deadline = Clock::now() + limit;
+  int status = 0;
+  while (Clock::now() < deadline) {
+    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    std::this_thread::sleep_for(10ms);
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, &status, 0);
+  return -1;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A real nginx serving `root()` on a free loopback port for the life of the object.
+class Nginx {
+ public:
+  Nginx() : dir_(make_dir()), port_(free_port()) {
+    fs::create_directories(root() / "norange");
+    write_bytes(root() / "walker48.mocast", golden_file());
+    write_bytes(root() / "sample.mocast", sample_file());
+    write_bytes(root() / "norange" / "sample.mocast", sample_file());
+    start();
+  }
+  ~Nginx() {
+    stop();
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  void start() {
+    INFO("nginx is not installed: scripts/setup.sh installs it");
+    REQUIRE((fs::exists("/usr/sbin/nginx") || fs::exists("/usr/bin/nginx")));
+    pid_ = spawn({"/bin/sh", kScripts + "/nginx_serve.sh", root().string(), (dir_ / "work").string(), std::to_string(port_)},
+                 (dir_ / "nginx.out").string());
+    const auto deadline = Clock::now() + 10s;
+    while (!port_open(port_) && Clock::now() < deadline) std::this_thread::sleep_for(20ms);
+    INFO(slurp((dir_ / "nginx.out.err").string()) << slurp((dir_ / "work" / "error.log").string()));
+    REQUIRE(port_open(port_));
+  }
+  void stop() {
+    if (pid_ <= 0) return;
+    kill(pid_, SIGTERM);  // fast shutdown: open connections are cut
+    wait_exit(pid_, 5s);
+    pid_ = 0;
+  }
+  fs::path root() const { return dir_ / "root"; }
+  std::string url(const std::string& path) const { return "http://127.0.0.1:" + std::to_string(port_) + "/" + path; }
+  const fs::path& dir() const { return dir_; }
+
+ private:
+  static fs::path make_dir() {
+    char pattern[] = "/tmp/mocast-http-test-XXXXXX";
+    REQUIRE(mkdtemp(pattern) != nullptr);
+    chmod(pattern, 0755);
+    return pattern;
+  }
+  fs::path dir_;
+  uint16_t port_;
+  pid_t pid_ = 0;
+};
+
+server::ServerOptions quiet_options() {
+  server::ServerOptions o;
+  o.log = nullptr;
+  return o;
+}
+
+client::FetchOptions http_options(const std::string& url) {
+  client::FetchOptions o;
+  o.url = url;
+  o.max_reconnects = 5;
+  o.stall_timeout = 5s;
+  o.decoder_threads = 2;
+  return o;
+}
+
+client::FetchOptions tcp_options(uint16_t port, const std::string& name) {
+  client::FetchOptions o;
+  o.port = port;
+  o.name = name;
+  o.max_reconnects = 3;
+  o.stall_timeout = 5s;
+  o.decoder_threads = 2;
+  return o;
+}
+
+Animation reconstruct(client::FetchResult& r) {
+  Animation out;
+  r.decoder.reconstruct(out);
+  return out;
+}
+
+Animation local_decode(const std::vector<uint8_t>& file, const FrameSkip& skip = {}) {
+  DecodeLimits limits;
+  limits.options.skip = skip;
+  auto decoded = decode_file(file, limits);
+  REQUIRE(decoded.ok());
+  return std::move(decoded).value();
+}
+
+bool same_positions(const Animation& a, const Animation& b) {
+  return a.num_vertices == b.num_vertices && a.num_frames == b.num_frames && a.positions.size() == b.positions.size() &&
+         std::memcmp(a.positions.data(), b.positions.data(), a.positions.size() * sizeof(float)) == 0;
+}
+
+// Every payload of an HTTP stream with `settings`, in order, then the end event.
+std::vector<client::StreamEvent> http_events(const std::string& url, const client::StreamSettings& settings) {
+  client::HttpChunkStream s(url);
+  REQUIRE(s.start(settings, 0).ok());
+  std::vector<client::StreamEvent> events;
+  for (int i = 0; i < 1000; ++i) {
+    auto e = s.next_event(200ms);
+    INFO((e.ok() ? "" : e.status().to_string()));
+    REQUIRE(e.ok());
+    if (e->kind == client::StreamEvent::Kind::kNone) continue;
+    events.push_back(std::move(e).value());
+    if (events.back().kind == client::StreamEvent::Kind::kEnd) break;
+  }
+  REQUIRE(!events.empty());
+  REQUIRE(events.back().kind == client::StreamEvent::Kind::kEnd);
+  return events;
+}
+
+struct Run {
+  int code = -1;
+  std::string out, err;
+};
+
+Run run_fetch(const Nginx& ng, const std::vector<std::string>& args, std::chrono::milliseconds limit = 30s) {
+  std::vector<std::string> argv{std::string(MOCAST_BINARY_DIR) + "/client/mocast-fetch"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  const std::string out = (ng.dir() / "fetch.out").string();
+  Run r;
+  r.code = wait_exit(spawn(argv, out), limit);
+  r.out = slurp(out);
+  r.err = slurp(out + ".err");
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("http: a full stream from nginx equals the TCP stream and the local decode, bitwise", "[http]") {
+  Nginx ng;
+  server::Server srv(catalog(), quiet_options());
+  REQUIRE(srv.start().ok());
+  for (const std::string name : {"walker48", "sample"}) {
+    INFO(name);
+    const std::vector<uint8_t>& file = name == "sample" ? sample_file() : golden_file();
+    auto http = client::fetch(http_options(ng.url(name + ".mocast")));
+    INFO((http.ok() ? "" : http.status().to_string()));
+    REQUIRE(http.ok());
+    auto tcp = client::fetch(tcp_options(srv.port(), name));
+    REQUIRE(tcp.ok());
+    CHECK(http->reason == wire::EndOfStream::COMPLETE);
+    CHECK(http->arrivals.size() == tcp->arrivals.size());
+    CHECK(http->bytes == tcp->bytes);
+    CHECK(http->bytes == file.size());
+    for (size_t i = 0; i < std::min(http->arrivals.size(), tcp->arrivals.size()); ++i) {
+      CHECK(http->arrivals[i].kg_reported == tcp->arrivals[i].kg_reported);
+    }
+    const Animation local = local_decode(file);
+    CHECK(same_positions(reconstruct(*http), local));
+    CHECK(same_positions(reconstruct(*tcp), local));
+    // Header and index in one request, then the rest of the base and one per chunk.
+    const uint64_t base = catalog().find(name)->base_bytes();
+    CHECK(http->transport.requests == 1 + (base > 4096 ? 1 : 0) + (http->arrivals.size() - 1));
+  }
+}
+
+TEST_CASE("http: the quality target and the byte budget stop at the same chunk as over TCP", "[http]") {
+  Nginx ng;
+  server::Server srv(catalog(), quiet_options());
+  REQUIRE(srv.start().ok());
+  const server::CatalogItem& item = *catalog().find("sample");
+  const auto& rd = item.rd_table();
+  REQUIRE(rd.size() >= 6);
+  std::vector<client::StreamSettings> cases(3);
+  cases[0].target_kg = (rd[3].kg_error + rd[4].kg_error) / 2;  // met after chunk 4
+  cases[1].byte_budget = rd[5].end_byte + 10;                   // chunk 6 does not fit
+  cases[2].byte_budget = item.base_bytes() - 1;                 // not even the base
+  for (const client::StreamSettings& s : cases) {
+    INFO("target " << s.target_kg << " budget " << s.byte_budget);
+    client::FetchOptions h = http_options(ng.url("sample.mocast"));
+    h.settings = s;
+    client::FetchOptions t = tcp_options(srv.port(), "sample");
+    t.settings = s;
+    auto http = client::fetch(h);
+    auto tcp = client::fetch(t);
+    REQUIRE(http.ok());
+    REQUIRE(tcp.ok());
+    CHECK(http->reason == tcp->reason);
+    CHECK(http->reason != wire::EndOfStream::COMPLETE);
+    CHECK(http->bytes == tcp->bytes);
+    CHECK(http->arrivals.size() == tcp->arrivals.size());
+    if (s.byte_budget > 0) CHECK(http->bytes <= s.byte_budget);
+  }
+
+  // With frame skipping a range client reports and stops at the file's recorded KG (it does
+  // not fetch the skipped lanes whose energy a server adds, client/http_stream.h): the first
+  // chunk whose RDTB value meets the target, with that value reported.
+  client::FetchOptions h = http_options(ng.url("sample.mocast"));
+  h.settings.target_kg = cases[0].target_kg;
+  h.settings.k1 = 2;
+  h.settings.k2 = 4;
+  auto http = client::fetch(h);
+  REQUIRE(http.ok());
+  CHECK(http->reason == wire::EndOfStream::QUALITY_REACHED);
+  REQUIRE(http->arrivals.size() == 5);  // base and chunks 1..4
+  for (size_t i = 0; i < http->arrivals.size(); ++i) CHECK(http->arrivals[i].kg_reported == rd[i].kg_error);
+}
+
+TEST_CASE("http: k1/k2 fetch only the lanes received, rebuilt bitwise as the server's ChunkFilter sends them",
+          "[http]") {
+  Nginx ng;
+  const server::CatalogItem& item = *catalog().find("sample");
+  for (const FrameSkip skip : {FrameSkip{2, 4}, FrameSkip{4, 8}, FrameSkip{3, 2}, FrameSkip{1, 16}}) {
+    INFO("k1 " << skip.k1 << " k2 " << skip.k2);
+    client::StreamSettings settings;
+    settings.k1 = skip.k1;
+    settings.k2 = skip.k2;
+    const std::vector<client::StreamEvent> events = http_events(ng.url("sample.mocast"), settings);
+    REQUIRE(events.size() == item.chunk_count() + 1);
+    CHECK(events[0].payload == std::vector<uint8_t>(sample_file().begin(), sample_file().begin() + item.base_bytes()));
+    uint64_t sent = 0;
+    for (uint32_t c = 1; c < item.chunk_count(); ++c) {
+      CHECK(events[c].chunk_index == c);
+      CHECK(events[c].payload == *item.chunk_payload(c, skip));
+      sent += events[c].payload.size();
+    }
+    CHECK(sent < sample_file().size() - item.base_bytes());  // the skipped lanes stayed on the server
+
+    auto r = client::fetch([&] {
+      client::FetchOptions o = http_options(ng.url("sample.mocast"));
+      o.settings = settings;
+      return o;
+    }());
+    REQUIRE(r.ok());
+    CHECK(same_positions(reconstruct(*r), local_decode(sample_file(), skip)));
+  }
+}
+
+TEST_CASE("http: a fetch whose nginx is killed mid-stream resumes to the same result", "[http]") {
+  Nginx ng;
+  client::FetchOptions o = http_options(ng.url("sample.mocast"));
+  o.settings.bandwidth_bps = 2'000'000;  // client-paced, so the stream is still running when nginx dies
+  std::atomic<int> arrived{0};
+  o.on_payload = [&](const client::ChunkArrival&, ProgressiveDecoder&) { ++arrived; };
+  StatusOr<client::FetchResult> result = make_error(ErrorCode::kIo, "not run");
+  std::thread fetcher([&] { result = client::fetch(o); });
+  const auto deadline = Clock::now() + 20s;
+  while (arrived < 3 && Clock::now() < deadline) std::this_thread::sleep_for(5ms);
+  const int before = arrived;
+  ng.stop();
+  std::this_thread::sleep_for(300ms);  // the client finds nothing listening and backs off
+  ng.start();
+  fetcher.join();
+  INFO((result.ok() ? "" : result.status().to_string()));
+  REQUIRE(before >= 3);
+  REQUIRE(result.ok());
+  CHECK(before < int(catalog().find("sample")->chunk_count()));
+  CHECK(result->reconnects >= 1);
+  CHECK(result->reason == wire::EndOfStream::COMPLETE);
+  REQUIRE(result->arrivals.size() == catalog().find("sample")->chunk_count());
+  for (size_t i = 0; i < result->arrivals.size(); ++i) CHECK(result->arrivals[i].index == i);
+  CHECK(same_positions(reconstruct(*result), local_decode(sample_file())));
+}
+
+TEST_CASE("http: mocast-fetch over HTTP writes what it gets over TCP and reports errors with exit code 2",
+          "[http]") {
+  Nginx ng;
+  // A good fetch: exit 0, the summary names the requests.
+  Run ok = run_fetch(ng, {ng.url("sample.mocast"), "--json", "--out", (ng.dir() / "out.pc2").string()});
+  INFO(ok.err);
+  CHECK(ok.code == 0);
+  CHECK(ok.out.find("\"reason\":\"complete\"") != std::string::npos);
+  CHECK(fs::exists(ng.dir() / "out.pc2"));
+  // --out never overwrites without --force.
+  Run again = run_fetch(ng, {ng.url("sample.mocast"), "--out", (ng.dir() / "out.pc2").string()});
+  CHECK(again.code == 2);
+  CHECK(again.err.find("exists") != std::string::npos);
+
+  // A URL with a sequence name is a usage error.
+  CHECK(run_fetch(ng, {ng.url("sample.mocast"), "sample"}).code == 1);
+
+  struct Case {
+    std::string url, message;
+  };
+  write_bytes(ng.root() / "notes.mocast", std::vector<uint8_t>(5000, 'x'));
+  std::vector<uint8_t> cut(sample_file().begin(), sample_file().begin() + ptrdiff_t(sample_file().size() * 3 / 4));
+  write_bytes(ng.root() / "cut.mocast", cut);
+  const std::vector<Case> cases = {
+      {ng.url("missing.mocast"), "HTTP 404"},
+      {ng.url("norange/sample.mocast"), "ignored the Range request"},
+      {ng.url("notes.mocast"), "is not a mocast stream"},
+      {ng.url("cut.mocast"), "truncated"},
+      {"http://127.0.0.1:" + std::to_string(free_port()) + "/sample.mocast", "cannot reach"},
+  };
+  for (const Case& c : cases) {
+    Run r = run_fetch(ng, {c.url, "--retries", "1"});
+    INFO(c.url << ": " << r.err);
+    CHECK(r.code == 2);
+    CHECK(r.err.find(c.message) != std::string::npos);
+  }
+
+  // The file changes while a slow fetch runs: its ETag no longer matches.
+  const fs::path target = ng.root() / "sample.mocast";
+  const std::string log = (ng.dir() / "changed.csv").string();
+  std::vector<std::string> argv{std::string(MOCAST_BINARY_DIR) + "/client/mocast-fetch", ng.url("sample.mocast"),
+                                "--bandwidth", "400k", "--log", log};
+  const std::string out = (ng.dir() / "changed.out").string();
+  const pid_t pid = spawn(argv, out);
+  const auto deadline = Clock::now() + 20s;
+  while (slurp(log).find("\n0,") == std::string::npos && Clock::now() < deadline) std::this_thread::sleep_for(10ms);
+  REQUIRE(slurp(log).find("\n0,") != std::string::npos);  // the base arrived
+  utimbuf times{1000000000, 1000000000};
+  REQUIRE(utime(target.c_str(), &times) == 0);  // nginx's ETag is mtime-size
+  const int code = wait_exit(pid, 30s);
+  const std::string err = slurp(out + ".err");
+  INFO(err);
+  CHECK(code == 2);
+  CHECK(err.find("the file changed between requests") != std::string::npos);
+}
+
+#endif  // proto built
