@@ -33,6 +33,7 @@
 #include "common/sample.h"
 #include "server/catalog.h"
 #include "server/server.h"
+#include "tests/streaming_fixtures.h"
 
 extern char** environ;
 
@@ -40,6 +41,9 @@ using namespace mocast;
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
+using test::quiet_options;
+using test::reconstruct;
+using test::same_positions;
 
 namespace {
 
@@ -56,28 +60,13 @@ void write_bytes(const fs::path& p, const std::vector<uint8_t>& bytes) {
   REQUIRE(out.good());
 }
 
-// The golden file of the format in use and a sample encode with ten refinement chunks.
+// The golden file of the format in use, and the streaming tests' sample encode.
 const std::vector<uint8_t>& golden_file() {
   static const std::vector<uint8_t> file = read_bytes(std::string(MOCAST_GOLDEN_DIR) + "/2.0/walker48.mocast");
   return file;
 }
 
-const std::vector<uint8_t>& sample_file() {
-  static const std::vector<uint8_t> file = [] {
-    SampleOptions s;
-    s.walk_frames = 48;
-    s.idle_frames = 24;
-    s.walk_again_frames = 24;
-    s.gait_period = 12;
-    EncodeOptions o;
-    o.chunk_fraction = 0.1;
-    o.threads = 2;
-    auto encoded = encode_animation(make_sample_animation(s), o);
-    REQUIRE(encoded.ok());
-    return *encoded;
-  }();
-  return file;
-}
+const std::vector<uint8_t>& sample_file() { return test::stream_sample_file(); }
 
 const server::Catalog& catalog() {
   static const server::Catalog c = [] {
@@ -188,12 +177,6 @@ class Nginx {
   pid_t pid_ = 0;
 };
 
-server::ServerOptions quiet_options() {
-  server::ServerOptions o;
-  o.log = nullptr;
-  return o;
-}
-
 client::FetchOptions http_options(const std::string& url) {
   client::FetchOptions o;
   o.url = url;
@@ -213,23 +196,12 @@ client::FetchOptions tcp_options(uint16_t port, const std::string& name) {
   return o;
 }
 
-Animation reconstruct(client::FetchResult& r) {
-  Animation out;
-  r.decoder.reconstruct(out);
-  return out;
-}
-
 Animation local_decode(const std::vector<uint8_t>& file, const FrameSkip& skip = {}) {
   DecodeLimits limits;
   limits.options.skip = skip;
   auto decoded = decode_file(file, limits);
   REQUIRE(decoded.ok());
   return std::move(decoded).value();
-}
-
-bool same_positions(const Animation& a, const Animation& b) {
-  return a.num_vertices == b.num_vertices && a.num_frames == b.num_frames && a.positions.size() == b.positions.size() &&
-         std::memcmp(a.positions.data(), b.positions.data(), a.positions.size() * sizeof(float)) == 0;
 }
 
 // Every payload of an HTTP stream with `settings`, in order, then the end event.

@@ -26,39 +26,21 @@
 #include "proto/framing.h"
 #include "server/catalog.h"
 #include "server/server.h"
+#include "tests/streaming_fixtures.h"
 
 using namespace mocast;
 using namespace std::chrono_literals;
 namespace asio = boost::asio;
 using asio::ip::tcp;
 using Clock = std::chrono::steady_clock;
+using test::quiet_options;
+using test::reconstruct;
+using test::same_positions;
 
 namespace {
 
-const Animation& sample() {
-  static const Animation anim = [] {
-    SampleOptions o;
-    o.walk_frames = 48;
-    o.idle_frames = 24;
-    o.walk_again_frames = 24;
-    o.gait_period = 12;
-    return make_sample_animation(o);
-  }();
-  return anim;
-}
-
-// Ten refinement chunks so the stop rules have boundaries to choose from.
-const std::vector<uint8_t>& sample_file() {
-  static const std::vector<uint8_t> file = [] {
-    EncodeOptions o;
-    o.chunk_fraction = 0.1;
-    o.threads = 2;
-    auto encoded = encode_animation(sample(), o);
-    REQUIRE(encoded.ok());
-    return *encoded;
-  }();
-  return file;
-}
+const Animation& sample() { return test::stream_sample(); }
+const std::vector<uint8_t>& sample_file() { return test::stream_sample_file(); }
 
 const server::Catalog& catalog() {
   static const server::Catalog c = [] {
@@ -81,12 +63,6 @@ Animation local_decode(const FrameSkip& skip = {}) {
   return std::move(decoded).value();
 }
 
-server::ServerOptions quiet_options() {
-  server::ServerOptions o;
-  o.log = nullptr;
-  return o;
-}
-
 client::FetchOptions fetch_options(uint16_t port) {
   client::FetchOptions o;
   o.port = port;
@@ -95,17 +71,6 @@ client::FetchOptions fetch_options(uint16_t port) {
   o.stall_timeout = 5s;
   o.decoder_threads = 2;
   return o;
-}
-
-Animation reconstruct(client::FetchResult& r) {
-  Animation out;
-  r.decoder.reconstruct(out);
-  return out;
-}
-
-bool same_positions(const Animation& a, const Animation& b) {
-  return a.num_vertices == b.num_vertices && a.num_frames == b.num_frames && a.positions.size() == b.positions.size() &&
-         std::memcmp(a.positions.data(), b.positions.data(), a.positions.size() * sizeof(float)) == 0;
 }
 
 // Polls `pred` until it holds or the time is up.
