@@ -22,7 +22,8 @@ foreach(source ${MOCAST_TEST_SOURCES})
     MOCAST_DATA_DIR="${MOCAST_DATA_DIR}"
     MOCAST_TEST_DATA_DIR="${MOCAST_TEST_DATA_DIR}"
     MOCAST_BINARY_DIR="${CMAKE_BINARY_DIR}"
-    MOCAST_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
+    MOCAST_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
+    MOCAST_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts")
   catch_discover_tests(${test_name}
     PROPERTIES FIXTURES_REQUIRED shared_data TIMEOUT 300)
 endforeach()
@@ -44,6 +45,5 @@ catch_discover_tests(test_decoder_only PROPERTIES TIMEOUT 120)
 # protocol: also needs the server and client libraries, and mocast-fetch run as a program.
 if(TARGET test_http AND TARGET mocast_server_lib AND TARGET mocast_client_lib)
   target_link_libraries(test_http PRIVATE mocast_server_lib mocast_client_lib)
-  target_compile_definitions(test_http PRIVATE MOCAST_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts")
   add_dependencies(test_http mocast-fetch)
 endif()

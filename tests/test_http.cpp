@@ -33,31 +33,20 @@
 #include "common/sample.h"
 #include "server/catalog.h"
 #include "server/server.h"
+#include "tests/nginx_fixture.h"
 #include "tests/streaming_fixtures.h"
-
-extern char** environ;
 
 using namespace mocast;
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
-using test::quiet_options;
-using test::reconstruct;
-using test::same_positions;
+using namespace mocast::test;
 
 namespace {
-
-const std::string kScripts = MOCAST_SCRIPTS_DIR;
 
 std::vector<uint8_t> read_bytes(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-void write_bytes(const fs::path& p, const std::vector<uint8_t>& bytes) {
-  std::ofstream out(p, std::ios::binary);
-  out.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
-  REQUIRE(out.good());
 }
 
 // The golden file of the format in use, and the streaming tests' sample encode.
@@ -81,100 +70,11 @@ const server::Catalog& catalog() {
   return c;
 }
 
-uint16_t free_port() {
-  boost::asio::io_context io;
-  boost::asio::ip::tcp::acceptor a(io, {boost::asio::ip::make_address("127.0.0.1"), 0});
-  return a.local_endpoint().port();
-}
-
-bool port_open(uint16_t port) {
-  boost::asio::io_context io;
-  boost::asio::ip::tcp::socket s(io);
-  boost::system::error_code ec;
-  s.connect({boost::asio::ip::make_address("127.0.0.1"), port}, ec);
-  return !ec;
-}
-
-pid_t spawn(const std::vector<std::string>& args, const std::string& out_path = "/dev/null") {
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&actions, 2, (out_path + ".err").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  std::vector<char*> argv;
-  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  REQUIRE(rc == 0);
-  return pid;
-}
-
-// Exit code of `pid`, waiting at most `limit` (then it is killed and -1 returned).
-int wait_exit(pid_t pid, std::chrono::milliseconds limit) {
-  const auto deadline = Clock::now() + limit;
-  int status = 0;
-  while (Clock::now() < deadline) {
-    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    std::this_thread::sleep_for(10ms);
-  }
-  kill(pid, SIGKILL);
-  waitpid(pid, &status, 0);
-  return -1;
-}
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-// A real nginx serving `root()` on a free loopback port for the life of the object.
-class Nginx {
- public:
-  Nginx() : dir_(make_dir()), port_(free_port()) {
-    fs::create_directories(root() / "norange");
-    write_bytes(root() / "walker48.mocast", golden_file());
-    write_bytes(root() / "sample.mocast", sample_file());
-    write_bytes(root() / "norange" / "sample.mocast", sample_file());
-    start();
-  }
-  ~Nginx() {
-    stop();
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  void start() {
-    INFO("nginx is not installed: scripts/setup.sh installs it");
-    REQUIRE((fs::exists("/usr/sbin/nginx") || fs::exists("/usr/bin/nginx")));
-    pid_ = spawn({"/bin/sh", kScripts + "/nginx_serve.sh", root().string(), (dir_ / "work").string(), std::to_string(port_)},
-                 (dir_ / "nginx.out").string());
-    const auto deadline = Clock::now() + 10s;
-    while (!port_open(port_) && Clock::now() < deadline) std::this_thread::sleep_for(20ms);
-    INFO(slurp((dir_ / "nginx.out.err").string()) << slurp((dir_ / "work" / "error.log").string()));
-    REQUIRE(port_open(port_));
-  }
-  void stop() {
-    if (pid_ <= 0) return;
-    kill(pid_, SIGTERM);  // fast shutdown: open connections are cut
-    wait_exit(pid_, 5s);
-    pid_ = 0;
-  }
-  fs::path root() const { return dir_ / "root"; }
-  std::string url(const std::string& path) const { return "http://127.0.0.1:" + std::to_string(port_) + "/" + path; }
-  const fs::path& dir() const { return dir_; }
-
- private:
-  static fs::path make_dir() {
-    char pattern[] = "/tmp/mocast-http-test-XXXXXX";
-    REQUIRE(mkdtemp(pattern) != nullptr);
-    chmod(pattern, 0755);
-    return pattern;
-  }
-  fs::path dir_;
-  uint16_t port_;
-  pid_t pid_ = 0;
+// nginx with the golden file and the sample, and the sample once more without Range support.
+struct TestNginx : Nginx {
+  TestNginx()
+      : Nginx({{"walker48.mocast", &golden_file()}, {"sample.mocast", &sample_file()},
+               {"norange/sample.mocast", &sample_file()}}) {}
 };
 
 client::FetchOptions http_options(const std::string& url) {
@@ -227,7 +127,7 @@ struct Run {
   std::string out, err;
 };
 
-Run run_fetch(const Nginx& ng, const std::vector<std::string>& args, std::chrono::milliseconds limit = 30s) {
+Run run_fetch(const TestNginx& ng, const std::vector<std::string>& args, std::chrono::milliseconds limit = 30s) {
   std::vector<std::string> argv{std::string(MOCAST_BINARY_DIR) + "/client/mocast-fetch"};
   argv.insert(argv.end(), args.begin(), args.end());
   const std::string out = (ng.dir() / "fetch.out").string();
@@ -241,7 +141,7 @@ Run run_fetch(const Nginx& ng, const std::vector<std::string>& args, std::chrono
 }  // namespace
 
 TEST_CASE("http: a full stream from nginx equals the TCP stream and the local decode, bitwise", "[http]") {
-  Nginx ng;
+  TestNginx ng;
   server::Server srv(catalog(), quiet_options());
   REQUIRE(srv.start().ok());
   for (const std::string name : {"walker48", "sample"}) {
@@ -269,7 +169,7 @@ TEST_CASE("http: a full stream from nginx equals the TCP stream and the local de
 }
 
 TEST_CASE("http: the quality target and the byte budget stop at the same chunk as over TCP", "[http]") {
-  Nginx ng;
+  TestNginx ng;
   server::Server srv(catalog(), quiet_options());
   REQUIRE(srv.start().ok());
   const server::CatalogItem& item = *catalog().find("sample");
@@ -312,7 +212,7 @@ TEST_CASE("http: the quality target and the byte budget stop at the same chunk a
 
 TEST_CASE("http: k1/k2 fetch only the lanes received, rebuilt bitwise as the server's ChunkFilter sends them",
           "[http]") {
-  Nginx ng;
+  TestNginx ng;
   const server::CatalogItem& item = *catalog().find("sample");
   for (const FrameSkip skip : {FrameSkip{2, 4}, FrameSkip{4, 8}, FrameSkip{3, 2}, FrameSkip{1, 16}}) {
     INFO("k1 " << skip.k1 << " k2 " << skip.k2);
@@ -341,7 +241,7 @@ TEST_CASE("http: k1/k2 fetch only the lanes received, rebuilt bitwise as the ser
 }
 
 TEST_CASE("http: a fetch whose nginx is killed mid-stream resumes to the same result", "[http]") {
-  Nginx ng;
+  TestNginx ng;
   client::FetchOptions o = http_options(ng.url("sample.mocast"));
   o.settings.bandwidth_bps = 2'000'000;  // client-paced, so the stream is still running when nginx dies
   std::atomic<int> arrived{0};
@@ -368,7 +268,7 @@ TEST_CASE("http: a fetch whose nginx is killed mid-stream resumes to the same re
 
 TEST_CASE("http: mocast-fetch over HTTP writes what it gets over TCP and reports errors with exit code 2",
           "[http]") {
-  Nginx ng;
+  TestNginx ng;
   // A good fetch: exit 0, the summary names the requests.
   Run ok = run_fetch(ng, {ng.url("sample.mocast"), "--json", "--out", (ng.dir() / "out.pc2").string()});
   INFO(ok.err);

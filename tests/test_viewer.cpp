@@ -24,6 +24,7 @@
 #include "common/sample.h"
 
 #ifdef MOCAST_HAVE_SERVER
+#include "tests/nginx_fixture.h"
 #include "server/catalog.h"
 #include "server/server.h"
 #endif
@@ -491,6 +492,34 @@ TEST_CASE("network source: the viewer refines from an in-process server") {
   CHECK(app.frame() == 5);
   CHECK(max_diff(r, full_decode(FrameSkip{2, 2})) == 0);
   srv.stop();
+}
+
+TEST_CASE("network source: the viewer refines from a file on nginx, by range requests") {
+  test::Nginx ng({{"walker.mocast", &sample_file()}});
+  const std::string base = "http://127.0.0.1:" + std::to_string(ng.port());
+  auto missing = NetworkSource::open_url(base + "/nope.mocast", {});
+  REQUIRE_FALSE(missing.ok());
+  CHECK(missing.status().message().find("HTTP 404") != std::string::npos);
+
+  SourceSettings settings;
+  auto src = NetworkSource::open_url(base + "/walker.mocast", settings);
+  INFO((src.ok() ? "" : src.status().to_string()));
+  REQUIRE(src.ok());
+  AppOptions options;
+  options.paused = true;
+  options.start_frame = 5;
+  ViewerApp app(std::move(src).value(), settings, options);
+  MockRenderer r;
+  REQUIRE(run_until(app, r, [&] { return app.settled(); }));
+  CHECK(app.stats().state == "ended: complete");
+  CHECK(max_diff(r, full_decode()) == 0);
+  CHECK(app.stats().bytes_received == app.stats().stream_bytes);
+
+  // New k1/k2: the client fetches the lanes it receives only.
+  app.set_frame_skip(2, 2);
+  REQUIRE(run_until(app, r, [&] { return r.mesh_sets == 2 && app.settled(); }));
+  INFO(app.stats().state << " " << app.stats().error);
+  CHECK(max_diff(r, full_decode(FrameSkip{2, 2})) == 0);
 }
 #endif
 
