@@ -456,6 +456,28 @@ TEST_CASE("network source: an unreachable server is a clear kIo error") {
 }
 
 #ifdef MOCAST_HAVE_SERVER
+// Plays a network source to the end, then again with k1/k2 = 2/2 (a new stream: filtered by
+// the server over TCP, only the received lanes fetched over HTTP), against local decodes.
+void check_network_refinement(std::unique_ptr<NetworkSource> src) {
+  SourceSettings settings;
+  AppOptions options;
+  options.paused = true;
+  options.start_frame = 5;
+  ViewerApp app(std::move(src), settings, options);
+  MockRenderer r;
+  REQUIRE(run_until(app, r, [&] { return app.settled(); }));
+  CHECK(app.stats().state == "ended: complete");
+  CHECK(max_diff(r, full_decode()) == 0);
+  CHECK(app.stats().bytes_received == app.stats().stream_bytes);
+
+  app.set_frame_skip(2, 2);
+  REQUIRE(run_until(app, r, [&] { return r.mesh_sets == 2 && app.settled(); }));
+  INFO(app.stats().state << " " << app.stats().error << " " << app.stats().chunks_decoded << "/"
+                          << app.stats().chunk_count << " received " << app.stats().chunks_received);
+  CHECK(app.frame() == 5);
+  CHECK(max_diff(r, full_decode(FrameSkip{2, 2})) == 0);
+}
+
 TEST_CASE("network source: the viewer refines from an in-process server") {
   server::Catalog catalog;
   auto item = server::CatalogItem::make("walker", sample_file());
@@ -471,26 +493,9 @@ TEST_CASE("network source: the viewer refines from an in-process server") {
   CHECK(unknown.status().code() == ErrorCode::kInvalid);
   CHECK(unknown.status().message().find("walker") != std::string::npos);
 
-  SourceSettings settings;
-  auto src = NetworkSource::connect("127.0.0.1", srv.port(), "walker", settings);
+  auto src = NetworkSource::connect("127.0.0.1", srv.port(), "walker", {});
   REQUIRE(src.ok());
-  AppOptions options;
-  options.paused = true;
-  options.start_frame = 5;
-  ViewerApp app(std::move(src).value(), settings, options);
-  MockRenderer r;
-  REQUIRE(run_until(app, r, [&] { return app.settled(); }));
-  CHECK(app.stats().state == "ended: complete");
-  CHECK(max_diff(r, full_decode()) == 0);
-  CHECK(app.stats().bytes_received == app.stats().stream_bytes);
-
-  // New k1/k2 over the network: a new subscription, filtered by the server.
-  app.set_frame_skip(2, 2);
-  REQUIRE(run_until(app, r, [&] { return r.mesh_sets == 2 && app.settled(); }));
-  INFO(app.stats().state << " " << app.stats().error << " " << app.stats().chunks_decoded << "/"
-                          << app.stats().chunk_count << " received " << app.stats().chunks_received);
-  CHECK(app.frame() == 5);
-  CHECK(max_diff(r, full_decode(FrameSkip{2, 2})) == 0);
+  check_network_refinement(std::move(src).value());
   srv.stop();
 }
 
@@ -501,25 +506,10 @@ TEST_CASE("network source: the viewer refines from a file on nginx, by range req
   REQUIRE_FALSE(missing.ok());
   CHECK(missing.status().message().find("HTTP 404") != std::string::npos);
 
-  SourceSettings settings;
-  auto src = NetworkSource::open_url(base + "/walker.mocast", settings);
+  auto src = NetworkSource::open_url(base + "/walker.mocast", {});
   INFO((src.ok() ? "" : src.status().to_string()));
   REQUIRE(src.ok());
-  AppOptions options;
-  options.paused = true;
-  options.start_frame = 5;
-  ViewerApp app(std::move(src).value(), settings, options);
-  MockRenderer r;
-  REQUIRE(run_until(app, r, [&] { return app.settled(); }));
-  CHECK(app.stats().state == "ended: complete");
-  CHECK(max_diff(r, full_decode()) == 0);
-  CHECK(app.stats().bytes_received == app.stats().stream_bytes);
-
-  // New k1/k2: the client fetches the lanes it receives only.
-  app.set_frame_skip(2, 2);
-  REQUIRE(run_until(app, r, [&] { return r.mesh_sets == 2 && app.settled(); }));
-  INFO(app.stats().state << " " << app.stats().error);
-  CHECK(max_diff(r, full_decode(FrameSkip{2, 2})) == 0);
+  check_network_refinement(std::move(src).value());
 }
 #endif
 
