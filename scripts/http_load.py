@@ -88,10 +88,10 @@ def main():
     print(f"{args.clients} concurrent clients, {args.bandwidth}bit/s each, {args.seconds:.0f} s, {args.sequence} "
           f"({os.path.getsize(path)} bytes), {args.workers} nginx workers / mocast-server io threads")
     keys = ["sessions completed", "sessions failed", "aggregate throughput", "requests"]
-    print(f"{'':<24}" + "".join(f"{k:>28}" for k in results))
+    print(f"{'':<24}" + "".join(f"{k:>44}" for k in results))
     for k in keys:
-        print(f"{k:<24}" + "".join(f"{r[0].get(k, '-'):>28}" for r in results.values()))
-    print(f"{'serving CPU':<24}" + "".join(f"{f'{c:.2f} s ({100 * c / w:.0f} % of a core)':>28}"
+        print(f"{k:<24}" + "".join(f"{r[0].get(k, '-'):>44}" for r in results.values()))
+    print(f"{'serving CPU':<24}" + "".join(f"{f'{c:.2f} s ({100 * c / w:.0f} % of a core)':>44}"
                                           for _, c, w, _ in results.values()))
     for name, (stats, _, _, done) in results.items():
         if "first failure" in stats:
