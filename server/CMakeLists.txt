@@ -1,5 +1,5 @@
 # mocast_server_lib: catalog, sessions, throttling (linked by mocast-server and the tests).
-add_library(mocast_server_lib STATIC catalog.cpp session.cpp server.cpp)
+add_library(mocast_server_lib STATIC catalog.cpp session.cpp server.cpp http_files.cpp)
 target_link_libraries(mocast_server_lib PUBLIC mocast_proto mocast_codec mocast_common Boost::headers
   Threads::Threads)
 

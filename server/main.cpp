@@ -21,6 +21,9 @@ int main(int argc, char** argv) {
   bool quiet = false;
   app.add_option("--listen", options.listen, "Address to listen on")->capture_default_str();
   app.add_option("--port", options.port, "TCP port; 0 picks a free one (printed on the first line)")->capture_default_str();
+  app.add_option("--http", options.http_port,
+                 "Also serve the catalog's files as HTTP byte ranges on this port (0: a free one), "
+                 "for range clients (mocast-fetch http://...)")->check(CLI::Range(0, 65535));
   app.add_option("--threads", options.threads, "io_context threads")->capture_default_str()->check(CLI::Range(1, 64));
   app.add_option("--encode-threads", threads, "Threads for encoding inputs at start (0 = all cores)");
   app.add_option("--server-bandwidth", server_bandwidth, "Cap on all sessions together, bits/s (k/M/G suffixes)");
@@ -68,6 +71,7 @@ int main(int argc, char** argv) {
   }
   // First line of stdout, flushed: scripts and tests read the port from it.
   std::printf("listening on %s\n", srv.endpoint().c_str());
+  if (options.http_port >= 0) std::printf("http on %s:%u\n", options.listen.c_str(), unsigned(srv.http_port()));
   std::fflush(stdout);
   std::cerr << "mocast-server: serving " << catalog->items().size() << " sequence(s): " << catalog->names() << std::endl;
   srv.wait();

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "proto/framing.h"
+#include "server/http_files.h"
 #include "server/session.h"
 
 namespace mocast::server {
@@ -50,6 +51,8 @@ Server::~Server() {
   if (started_) stop();
 }
 
+uint16_t Server::http_port() const { return http_ ? http_->port() : 0; }
+
 std::string Server::endpoint() const { return shared_.options.listen + ":" + std::to_string(port_); }
 
 Status Server::start() {
@@ -66,6 +69,10 @@ Status Server::start() {
                                           std::to_string(shared_.options.port) + ": " + ec.message());
   }
   port_ = acceptor_.local_endpoint().port();
+  if (shared_.options.http_port >= 0) {
+    http_ = std::make_unique<HttpFileServer>(*shared_.catalog, io_);
+    MOCAST_RETURN_IF_ERROR(http_->start(shared_.options.listen, uint16_t(shared_.options.http_port)));
+  }
   accept_next();
   started_ = true;
   const int n = std::max(1, shared_.options.threads);
@@ -121,6 +128,7 @@ void Server::request_stop() {
   asio::post(io_, [this] {
     error_code ec;
     acceptor_.close(ec);
+    if (http_) http_->stop();
     signals_.cancel(ec);
     std::vector<std::shared_ptr<Session>> sessions;
     {

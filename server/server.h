@@ -31,6 +31,7 @@ using namespace std::chrono_literals;
 struct ServerOptions {
   std::string listen = "127.0.0.1";
   uint16_t port = 0;            // 0: a free port (see Server::port())
+  int http_port = -1;           // >= 0: also serve the catalog's files as HTTP byte ranges (0: a free port)
   int threads = 2;              // io_context threads
   uint64_t server_bandwidth_bps = 0;  // cap on all sessions together; 0 = none
   // Deadlines. A client must send Hello within handshake_timeout; once a frame's length has
@@ -62,6 +63,7 @@ struct ServerStats {
 };
 
 class Session;
+class HttpFileServer;
 
 // What sessions share: read-only catalog and options, the server-wide bucket, logging, stats.
 struct ServerShared {
@@ -97,6 +99,7 @@ class Server {
   Status start();
   uint16_t port() const { return port_; }
   std::string endpoint() const;  // "127.0.0.1:PORT"
+  uint16_t http_port() const;    // the HTTP file server's port (0 when not serving HTTP)
 
   // SIGINT and SIGTERM request a stop (call before start()).
   void handle_signals();
@@ -118,6 +121,7 @@ class Server {
   boost::asio::io_context io_;
   boost::asio::thread_pool work_{1};  // after io_: its jobs post back to io_, so it goes first
   boost::asio::ip::tcp::acceptor acceptor_;
+  std::unique_ptr<HttpFileServer> http_;  // ServerOptions::http_port
   boost::asio::signal_set signals_;
   std::vector<std::thread> threads_;
   uint16_t port_ = 0;

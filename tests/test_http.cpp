@@ -240,6 +240,32 @@ TEST_CASE("http: k1/k2 fetch only the lanes received, rebuilt bitwise as the ser
   }
 }
 
+TEST_CASE("http: mocast-server --http serves the catalog as byte ranges, as nginx does", "[http]") {
+  server::ServerOptions o = quiet_options();
+  o.http_port = 0;
+  server::Server srv(catalog(), o);
+  REQUIRE(srv.start().ok());
+  REQUIRE(srv.http_port() != 0);
+  const std::string url = "http://127.0.0.1:" + std::to_string(srv.http_port()) + "/sample.mocast";
+  const server::CatalogItem& item = *catalog().find("sample");
+  for (const FrameSkip skip : {FrameSkip{}, FrameSkip{2, 4}}) {
+    client::StreamSettings settings;
+    settings.k1 = skip.k1;
+    settings.k2 = skip.k2;
+    const std::vector<client::StreamEvent> events = http_events(url, settings);
+    REQUIRE(events.size() == item.chunk_count() + 1);
+    for (uint32_t c = 1; c < item.chunk_count(); ++c) CHECK(events[c].payload == *item.chunk_payload(c, skip));
+    client::FetchOptions f = http_options(url);
+    f.settings = settings;
+    auto r = client::fetch(f);
+    REQUIRE(r.ok());
+    CHECK(same_positions(reconstruct(*r), local_decode(sample_file(), skip)));
+  }
+  auto missing = client::fetch(http_options("http://127.0.0.1:" + std::to_string(srv.http_port()) + "/nope.mocast"));
+  REQUIRE_FALSE(missing.ok());
+  CHECK(missing.status().message().find("HTTP 404") != std::string::npos);
+}
+
 TEST_CASE("http: a fetch whose nginx is killed mid-stream resumes to the same result", "[http]") {
   TestNginx ng;
   client::FetchOptions o = http_options(ng.url("sample.mocast"));
