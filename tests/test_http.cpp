@@ -269,7 +269,7 @@ TEST_CASE("http: mocast-server --http serves the catalog as byte ranges, as ngin
 TEST_CASE("http: a fetch whose nginx is killed mid-stream resumes to the same result", "[http]") {
   TestNginx ng;
   client::FetchOptions o = http_options(ng.url("sample.mocast"));
-  o.settings.bandwidth_bps = 2'000'000;  // client-paced, so the stream is still running when nginx dies
+  o.settings.bandwidth_bps = 500'000;  // client-paced, so the stream is still running when nginx dies
   std::atomic<int> arrived{0};
   o.on_payload = [&](const client::ChunkArrival&, ProgressiveDecoder&) { ++arrived; };
   StatusOr<client::FetchResult> result = make_error(ErrorCode::kIo, "not run");
