@@ -32,8 +32,8 @@
 //      and each of those with 16-bit values byte-transposed ("raw-T", "delta-T": all high bytes,
 //      then all low bytes); the whole sequence is one zstd frame at level 19; triangle indices
 //      (uint32 LE) are a second zstd frame at level 19, sent once; plus a 38-byte header (N, F,
-//      T, b, mode, box). The delta modes are measured at every depth, the raw ones at 8, 12 and
-//      16 (every depth with --zstd-raw-all: zstd -19 over the whole sequence costs seconds per
+//      T, b, mode, box). The delta modes are measured at every depth, the raw ones at 8 and 12
+//      (every depth with --zstd-raw-all: zstd -19 over the whole sequence costs seconds per
 //      depth, and raw comes out 1.2 to 3.5 times larger than delta on these sequences); the
 //      smallest is reported and named.
 //   4. "Draco per frame" (libdraco from Debian): each frame a draco::Mesh (positions and the
@@ -716,25 +716,25 @@ std::string fmt_num(double v, const char* f = "%.3f") {
 }
 
 // A bit-depth sweep of a baseline: the listed depths, then coarser ones while even the coarsest is
-// below the largest target KG and finer ones while even the finest is above the smallest, so that
-// the interpolation brackets every target (within [lowest, highest]). run_one returns the KG of
-// the depth, or a negative value when it failed.
+// below the largest target KG and finer ones while the finest is above the smallest, so that the
+// interpolation brackets every target (within [lowest, highest]). run_one returns the smallest and
+// the largest KG of the depth's layouts (negative when it failed).
 template <class Run>
 void sweep_bits(Out& out, std::vector<int> bits, int lowest, int highest, double kg_hi, double kg_lo, Run&& run_one) {
   std::sort(bits.begin(), bits.end());
-  double coarsest_kg = -1, finest_kg = -1;
+  std::pair<double, double> coarsest{-1, -1}, finest{-1, -1};
   for (int b : bits) {
-    const double kg = run_one(b);
-    if (b == bits.front()) coarsest_kg = kg;
-    if (b == bits.back()) finest_kg = kg;
+    const std::pair<double, double> kg = run_one(b);
+    if (b == bits.front()) coarsest = kg;
+    if (b == bits.back()) finest = kg;
   }
-  for (int b = bits.front(); coarsest_kg >= 0 && coarsest_kg < kg_hi && b > lowest;) {
+  for (int b = bits.front(); coarsest.first >= 0 && coarsest.first < kg_hi && b > lowest;) {
     out.text("    (%d bits added: %d bits is already below KG %g %%)\n", b - 1, b, kg_hi);
-    coarsest_kg = run_one(--b);
+    coarsest = run_one(--b);
   }
-  for (int b = bits.back(); finest_kg > kg_lo && b < highest;) {
+  for (int b = bits.back(); finest.second > kg_lo && b < highest;) {
     out.text("    (%d bits added: %d bits is still above KG %g %%)\n", b + 1, b, kg_lo);
-    finest_kg = run_one(++b);
+    finest = run_one(++b);
   }
 }
 
@@ -837,12 +837,12 @@ int main(int argc, char** argv) {
   std::sort(targets.begin(), targets.end(), std::greater<double>());
   targets.erase(std::unique(targets.begin(), targets.end()), targets.end());
   const double kg_hi = targets.front(), kg_lo = targets.back();
-  const std::vector<int> zstd_bits =
-      cfg.quick ? std::vector<int>{8, 10, 12} : std::vector<int>{8, 9, 10, 11, 12, 13, 14, 15, 16};
-  const std::vector<int> draco_bits =
-      cfg.quick ? std::vector<int>{8, 10, 12} : std::vector<int>{8, 9, 10, 11, 12, 13, 14};
-  const std::vector<int> gltf_bits =
-      cfg.quick ? std::vector<int>{8, 10, 12} : std::vector<int>{8, 9, 10, 11, 12, 13, 14, 15, 16};
+  // The sweeps start here and grow one bit at a time until they bracket every target (KG 2 % to
+  // 0.25 % needs 5 to 12 bits on the five sequences), so no depth is coded that the
+  // interpolation does not use.
+  const std::vector<int> zstd_bits = cfg.quick ? std::vector<int>{8, 10} : std::vector<int>{8, 9, 10};
+  const std::vector<int> draco_bits = zstd_bits;
+  const std::vector<int> gltf_bits = zstd_bits;
   constexpr double kRatioKg = 0.5;  // issue 11's ratio targets are set at KG 0.5 %
 
   Out out{cfg.json};
@@ -868,7 +868,7 @@ int main(int argc, char** argv) {
            "        byte-transposed: high-byte plane then low-byte plane) at every depth, raw and raw-T\n"
            "        at %s; the smallest is reported and named;\n"
            "        triangles zstd'd once, %llu-byte header\n",
-           cfg.zstd_raw_all ? "every depth" : "depths 8, 12, 16 (--zstd-raw-all: every depth)",
+           cfg.zstd_raw_all ? "every depth" : "depths 8 and 12 (--zstd-raw-all: every depth)",
            (unsigned long long)kZstdHeaderBytes);
   out.text("  draco %s per frame: edgebreaker, speed enc=dec=%d, position bits {", draco::kDracoVersion,
            cfg.draco_speed);
@@ -999,7 +999,7 @@ int main(int argc, char** argv) {
       for (const char* m : kZstdModeNames) out.text(" %10s", m);
       out.text(" %8s %8s %8s\n", "best", "bpvf", "KG%");
       std::vector<RatePoint> points;
-      sweep_bits(out, zstd_bits, 4, 16, kg_hi, kg_lo, [&](int bits) {
+      sweep_bits(out, zstd_bits, 3, 16, kg_hi, kg_lo, [&](int bits) {
         const bool raw = cfg.zstd_raw_all || bits % 4 == 0;
         const ZstdPoint z = run_zstd(anim, bits, conn_bytes, raw);
         const int best = z.best();
@@ -1013,7 +1013,7 @@ int main(int argc, char** argv) {
         for (int m = 0; m < kZstdModes; ++m)
           if (z.measured[m]) row[std::string("bytes_") + kZstdModeNames[m]] = z.bytes[m];
         out.row(row);
-        return z.kg;
+        return std::pair{z.kg, z.kg};
       });
       for (size_t t = 0; t < targets.size(); ++t) {
         Cell& c = res.at[t][column("zstd")];
@@ -1028,14 +1028,14 @@ int main(int argc, char** argv) {
                cfg.draco_speed, cfg.draco_speed, "bits", "bytes", "bpvf", "conn_B", "once_B", "once_bpvf", "KG%",
                "enc_s", "dropped");
       std::vector<RatePoint> per_frame, once;
-      sweep_bits(out, draco_bits, 4, 20, kg_hi, kg_lo, [&](int bits) {
+      sweep_bits(out, draco_bits, 3, 20, kg_hi, kg_lo, [&](int bits) {
         progress("[%6.1f s] %s: draco %d bits", seconds_since(bench_t0), name.c_str(), bits);
         const DracoPoint d = run_draco(anim, bits, cfg.draco_speed);
         if (!d.ok) {
           out.text("    %4d failed: %s\n", d.bits, d.error.c_str());
           out.row({{"table", "draco"}, {"sequence", name}, {"bits", d.bits}, {"error", d.error}});
           ++failures;
-          return -1.0;
+          return std::pair{-1.0, -1.0};
         }
         per_frame.push_back({d.bpvf, d.kg, std::to_string(bits) + " bits"});
         once.push_back({d.bpvf_once, d.kg, std::to_string(bits) + " bits"});
@@ -1046,7 +1046,7 @@ int main(int argc, char** argv) {
                  {"bytes", d.bytes}, {"bpvf", d.bpvf}, {"connectivity_bytes", d.connectivity},
                  {"bytes_once", d.bytes_once}, {"bpvf_once", d.bpvf_once}, {"kg", d.kg}, {"encode_s", d.encode_s},
                  {"decode_s", d.decode_s}, {"dropped_vertices", d.dropped}});
-        return d.kg;
+        return std::pair{d.kg, d.kg};
       });
       for (size_t t = 0; t < targets.size(); ++t) {
         Cell& c = res.at[t][column("draco")];
@@ -1063,9 +1063,9 @@ int main(int argc, char** argv) {
                kZstdLevel, "bits", "layout", "glb_B", "zstd_B", "json_B", "index_B", "vertex_B", "anim_B", "dw",
                "bpvf", "KG%", "dropped");
       std::vector<RatePoint> layouts[2];
-      sweep_bits(out, gltf_bits, 4, 16, kg_hi, kg_lo, [&](int bits) {
+      sweep_bits(out, gltf_bits, 3, 16, kg_hi, kg_lo, [&](int bits) {
         progress("[%6.1f s] %s: gltf %d bits", seconds_since(bench_t0), name.c_str(), bits);
-        double kg_min = -1;
+        double kg_min = -1, kg_max = -1;
         for (int l = 0; l < 2; ++l) {
           const bool deltas = l == 0;
           if (!deltas && bits > 15) continue;
@@ -1077,6 +1077,7 @@ int main(int argc, char** argv) {
           }
           layouts[l].push_back({g.bpvf, g.kg, std::to_string(bits) + " " + g.layout});
           kg_min = kg_min < 0 ? g.kg : std::min(kg_min, g.kg);
+          kg_max = std::max(kg_max, g.kg);
           out.text("    %4d %-9s %10llu %10llu %8llu %8llu %9llu %7llu %3d %8.4f %8.4f %7u\n", bits, g.layout.c_str(),
                    (unsigned long long)g.glb_bytes, (unsigned long long)g.bytes, (unsigned long long)g.json_bytes,
                    (unsigned long long)g.index_bytes, (unsigned long long)g.vertex_bytes,
@@ -1087,7 +1088,7 @@ int main(int argc, char** argv) {
                    {"animation_bytes", g.animation_bytes}, {"delta_width", g.delta_width}, {"bpvf", g.bpvf},
                    {"kg", g.kg}, {"dropped_vertices", g.dropped}});
         }
-        return kg_min;
+        return std::pair{kg_min, kg_max};
       });
       for (size_t t = 0; t < targets.size(); ++t) {
         Cell& c = res.at[t][column("gltf")];
