@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake pkg-config git xz-utils
+  build-essential cmake pkg-config git xz-utils iproute2
   libeigen3-dev libspectra-dev libboost-dev libprotobuf-dev protobuf-compiler
   libopenmesh-dev libglfw3-dev libglm-dev catch2 libimgui-dev libstb-dev libtinygltf-dev
   nlohmann-json3-dev libzstd-dev liblzma-dev libcli11-dev libdraco-dev libmeshoptimizer-dev

@@ -40,7 +40,8 @@ struct Totals {
   uint64_t connect_failed = 0;
   uint64_t unfinished = 0;  // still streaming when the hard stop came
   uint64_t payload_bytes = 0;
-  std::vector<double> rate_ratio;  // achieved / cap of each completed session
+  std::vector<double> rate_ratio;  // achieved / cap of each completed capped session
+  std::vector<double> rate_mbps;   // achieved rate of each completed session
   std::map<std::string, uint64_t> errors;  // message -> count
   int finished_clients = 0;
 };
@@ -62,7 +63,7 @@ struct Worker {
   Totals totals;
   int clients = 0;
   int pending_connects = 0;
-  int max_pending_connects = 64;  // the listen backlog overflows (SYN retries, 1 s each) beyond
+  int max_pending_connects = 256;  // well below the listen backlog (4096): no SYN retries
   std::vector<std::function<void()>> waiting;  // clients whose connect has not started yet
   void connect_more() {
     while (pending_connects < max_pending_connects && !waiting.empty()) {
@@ -136,6 +137,7 @@ class BenchClient : public std::enable_shared_from_this<BenchClient> {
         ++t.sessions_completed;
         t.payload_bytes += bytes_;
         streaming_ = false;
+        if (s > 0) t.rate_mbps.push_back(double(bytes_) * 8 / s / 1e6);
         if (s > 0 && cap_ > 0) t.rate_ratio.push_back(double(bytes_) * 8 / s / double(cap_));
         if (Clock::now() >= config_.end) {
           done_ = true;
@@ -211,7 +213,7 @@ int main(int argc, char** argv) {
   CLI::App app{"mocast-load-bench: concurrent throttled sessions against a mocast-server"};
   std::string host = "127.0.0.1", name = "sample", rate_text = "1M";
   uint16_t port = 0;
-  int clients = 200, threads = 1, sources = 0, max_pending = 64;
+  int clients = 200, threads = 1, sources = 0, max_pending = 256;
   double seconds = 10, spread = 0.5, grace = 30;
   bool json = false;
   app.add_option("--host", host, "Server address (loopback)")->capture_default_str();
@@ -220,7 +222,7 @@ int main(int argc, char** argv) {
   app.add_option("--clients", clients, "Concurrent sessions")->capture_default_str()->check(CLI::Range(1, 100000));
   app.add_option("--seconds", seconds, "Run time; sessions running then finish")->capture_default_str()
       ->check(CLI::Range(0.5, 600.0));
-  app.add_option("--bandwidth", rate_text, "Cap per session, bits/s (k/M/G)")->capture_default_str();
+  app.add_option("--bandwidth", rate_text, "Cap per session, bits/s (k/M/G); 0: no cap")->capture_default_str();
   app.add_option("--spread", spread, "Caps spread evenly over (1-s)x..(1+s)x of --bandwidth")
       ->capture_default_str()->check(CLI::Range(0.0, 0.9));
   app.add_option("--threads", threads, "Generator threads (one io_context each)")->capture_default_str()
@@ -234,7 +236,7 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "Figures as one JSON object");
   CLI11_PARSE(app, argc, argv);
   const auto rate = mocast::parse_rate(rate_text);
-  if (!rate || *rate == 0) {
+  if (!rate) {
     std::fprintf(stderr, "mocast-load-bench: bad --bandwidth '%s'\n", rate_text.c_str());
     return 1;
   }
@@ -300,22 +302,26 @@ int main(int argc, char** argv) {
     sum.unfinished += t.unfinished;
     sum.payload_bytes += t.payload_bytes;
     sum.rate_ratio.insert(sum.rate_ratio.end(), t.rate_ratio.begin(), t.rate_ratio.end());
+    sum.rate_mbps.insert(sum.rate_mbps.end(), t.rate_mbps.begin(), t.rate_mbps.end());
     for (const auto& [m, n] : t.errors) sum.errors[m] += n;
   }
   const auto& r = sum.rate_ratio;
+  const auto& mb = sum.rate_mbps;
   const double mbps = double(sum.payload_bytes) * 8 / elapsed / 1e6;
   const long rss = rss_kib("VmRSS"), hwm = rss_kib("VmHWM");
   const bool ok = sum.sessions_failed == 0 && sum.connect_failed == 0 && sum.unfinished == 0;
   if (json) {
     std::printf("{\"clients\":%d,\"cap_bps\":%llu,\"spread\":%.3f,\"seconds\":%.3f,\"sessions_completed\":%llu,"
                 "\"sessions_failed\":%llu,\"connect_failed\":%llu,\"unfinished\":%llu,\"peak_connected\":%d,"
-                "\"payload_mbps\":%.3f,\"ratio_min\":%.4f,\"ratio_p10\":%.4f,\"ratio_median\":%.4f,"
-                "\"ratio_p90\":%.4f,\"ratio_max\":%.4f,\"generator_cpu_s\":%.3f,\"generator_rss_kib\":%ld,"
+                "\"payload_bytes\":%llu,\"payload_mbps\":%.3f,\"ratio_min\":%.4f,\"ratio_p10\":%.4f,\"ratio_median\":%.4f,"
+                "\"ratio_p90\":%.4f,\"ratio_max\":%.4f,\"session_mbps_min\":%.4f,\"session_mbps_median\":%.4f,"
+                "\"session_mbps_max\":%.4f,\"generator_cpu_s\":%.3f,\"generator_rss_kib\":%ld,"
                 "\"generator_peak_rss_kib\":%ld,\"threads\":%d,\"errors\":{",
                 clients, (unsigned long long)*rate, spread, elapsed, (unsigned long long)sum.sessions_completed,
                 (unsigned long long)sum.sessions_failed, (unsigned long long)sum.connect_failed,
-                (unsigned long long)sum.unfinished, g_peak_connected.load(), mbps, percentile(r, 0), percentile(r, 0.1),
-                percentile(r, 0.5), percentile(r, 0.9), percentile(r, 1), cpu, rss, hwm, threads);
+                (unsigned long long)sum.unfinished, g_peak_connected.load(), (unsigned long long)sum.payload_bytes, mbps, percentile(r, 0), percentile(r, 0.1),
+                percentile(r, 0.5), percentile(r, 0.9), percentile(r, 1), percentile(mb, 0), percentile(mb, 0.5),
+                percentile(mb, 1), cpu, rss, hwm, threads);
     bool first = true;
     for (const auto& [m, n] : sum.errors) {
       std::string quoted;
@@ -327,8 +333,12 @@ int main(int argc, char** argv) {
     return ok ? 0 : 2;
   }
   std::printf("clients                 %d (peak %d connected at once)\n", clients, g_peak_connected.load());
-  std::printf("cap per session         %.3f Mbit/s nominal (%.2fx..%.2fx)\n", double(*rate) / 1e6, 1 - spread,
-              1 + spread);
+  if (*rate > 0) {
+    std::printf("cap per session         %.3f Mbit/s nominal (%.2fx..%.2fx)\n", double(*rate) / 1e6, 1 - spread,
+                1 + spread);
+  } else {
+    std::printf("cap per session         none\n");
+  }
   std::printf("run time                %.1f s (requested %.1f s)\n", elapsed, seconds);
   std::printf("sessions completed      %llu\n", (unsigned long long)sum.sessions_completed);
   std::printf("sessions failed         %llu (+ %llu connects failed, %llu unfinished at the hard stop)\n",
@@ -336,8 +346,13 @@ int main(int argc, char** argv) {
               (unsigned long long)sum.unfinished);
   for (const auto& [m, n] : sum.errors) std::printf("  %6llu x %s\n", (unsigned long long)n, m.c_str());
   std::printf("aggregate throughput    %.2f Mbit/s payload\n", mbps);
-  std::printf("achieved/cap per session  min %.3f  p10 %.3f  median %.3f  p90 %.3f  max %.3f  (n=%zu)\n",
-              percentile(r, 0), percentile(r, 0.1), percentile(r, 0.5), percentile(r, 0.9), percentile(r, 1), r.size());
+  if (*rate > 0) {
+    std::printf("achieved/cap per session  min %.3f  p10 %.3f  median %.3f  p90 %.3f  max %.3f  (n=%zu)\n",
+                percentile(r, 0), percentile(r, 0.1), percentile(r, 0.5), percentile(r, 0.9), percentile(r, 1),
+                r.size());
+  }
+  std::printf("achieved per session    min %.3f  median %.3f  max %.3f Mbit/s\n", percentile(mb, 0), percentile(mb, 0.5),
+              percentile(mb, 1));
   std::printf("generator               %.2f s CPU over %.1f s (%.0f %% of one core), %d thread(s), RSS %.1f MiB "
               "(peak %.1f)\n",
               cpu, elapsed, 100 * cpu / elapsed, threads, double(rss) / 1024, double(hwm) / 1024);

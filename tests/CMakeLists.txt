@@ -47,3 +47,14 @@ if(TARGET test_http AND TARGET mocast_server_lib AND TARGET mocast_client_lib)
   target_link_libraries(test_http PRIVATE mocast_server_lib mocast_client_lib)
   add_dependencies(test_http mocast-fetch)
 endif()
+
+# A short stream over a real tbf-shaped link between two network namespaces (needs root and
+# netns; skipped with the reason otherwise). Alone, so its throughput is not measured against
+# other tests' CPU load.
+if(TARGET mocast-server AND TARGET mocast-fetch AND TARGET mocast-load-bench)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  add_test(NAME shaped_link_tbf
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/shaped_link_test.py --build ${CMAKE_BINARY_DIR})
+  set_tests_properties(shaped_link_tbf PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE
+    FIXTURES_REQUIRED shared_data)
+endif()
