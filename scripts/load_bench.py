@@ -199,34 +199,18 @@ def main():
         print(f"load_bench: bad value: {e}", file=sys.stderr)
         sys.exit(1)
     build = os.path.abspath(args.build)
-    server_bin = os.path.join(build, "server", "mocast-server")
-    bench_bin = os.path.join(build, "server", "mocast-load-bench")
-    for b in (server_bin, bench_bin):
-        if not os.path.exists(b):
-            print(f"missing {b}: build mocast-server and mocast-load-bench first", file=sys.stderr)
-            sys.exit(2)
+    server_bin = netlab.program(build, "server/mocast-server")
+    bench_bin = netlab.program(build, "server/mocast-load-bench")
     need = max(counts) + FD_RESERVE
     soft, hard = fd_limit_for(need)
     print(f"ulimit -n               {soft} (hard {hard}) for the server and the generator, set by this script")
     inputs = args.inputs or [sample_file(build, server_bin)]
     log_path = os.path.join(build, "load_bench_server.log")
     with open(log_path, "w") as log:
-        server = subprocess.Popen([server_bin, "--port", "0", "--threads", str(args.threads), "--quiet",
-                                   "--max-sessions", str(max(counts) + 16)] + inputs,
-                                  stdout=subprocess.PIPE, stderr=log, text=True)
+        server, endpoint = netlab.start_server(
+            [server_bin, "--port", "0", "--threads", str(args.threads), "--quiet", "--max-sessions",
+             str(max(counts) + 16)] + inputs, 600, stderr=log)
     try:
-        deadline = time.time() + 600
-        endpoint = None
-        while time.time() < deadline and endpoint is None:
-            line = server.stdout.readline()
-            if line.startswith("listening on "):
-                endpoint = line.split()[-1]
-            elif server.poll() is not None:
-                print(f"load_bench: mocast-server exited; see {log_path}", file=sys.stderr)
-                sys.exit(2)
-        if endpoint is None:
-            print("load_bench: mocast-server did not start in time", file=sys.stderr)
-            sys.exit(2)
         port = endpoint.rsplit(":", 1)[1]
         time.sleep(0.5)
         idle_rss = status_kib(server.pid, "VmRSS")

@@ -66,15 +66,18 @@ def rate_label(bps):
 
 # ------------------------------------------------------------------------------ programs
 
+def program(build, path):
+    """The program <build>/<path>; exits 2 when it is not built."""
+    full = os.path.join(build, path)
+    if not os.path.exists(full):
+        print(f"missing {full}: build the {os.path.basename(path)} target first", file=sys.stderr)
+        sys.exit(2)
+    return full
+
+
 def binaries(build):
     """Paths of mocast-server and mocast-fetch in `build`; exits 2 when missing."""
-    server = os.path.join(build, "server", "mocast-server")
-    fetch = os.path.join(build, "client", "mocast-fetch")
-    for b in (server, fetch):
-        if not os.path.exists(b):
-            print(f"missing {b}: build the mocast-server and mocast-fetch targets first", file=sys.stderr)
-            sys.exit(2)
-    return server, fetch
+    return program(build, "server/mocast-server"), program(build, "client/mocast-fetch")
 
 
 def unpack(build, name):
@@ -95,10 +98,10 @@ def unpack(build, name):
     return folder
 
 
-def start_server(cmd, timeout_s):
+def start_server(cmd, timeout_s, stderr=None):
     """Starts a mocast-server command line that has --port 0; returns (process, "host:port") once
-    it listens. Exits 2 when it does not."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=sys.stderr, text=True)
+    it listens. Exits 2 when it does not. Its log goes to `stderr` (default: ours)."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=stderr or sys.stderr, text=True)
     deadline = time.time() + timeout_s
     line = ""
     while time.time() < deadline:

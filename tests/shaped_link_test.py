@@ -43,10 +43,7 @@ def main():
         print(f"SKIP: shaped-link test not run: {reason}")
         return SKIP
     server_bin, fetch_bin = netlab.binaries(build)
-    bench_bin = os.path.join(build, "server", "mocast-load-bench")
-    if not os.path.exists(bench_bin):
-        print(f"FAIL: missing {bench_bin}")
-        return 1
+    bench_bin = netlab.program(build, "server/mocast-load-bench")
     netlab.install_signal_teardown()
     (path,) = netlab.encoded_files(build, server_bin, [args.sequence])
     failures = []
