@@ -5,22 +5,18 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cassert>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <numeric>
 
 #include "codec/kmeans.h"
 #include "codec/mesh_graph.h"
+#include "common/timer.h"
 
 namespace mocast {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // =============================================================================================
 // 1. Motion features
@@ -68,7 +64,7 @@ inline float compress(double x) {
   return std::isfinite(v) ? float(v) : 0.0f;
 }
 
-MotionFeatures features_impl(const Animation& anim, double lambda, WorkerPool& pool) {
+MotionFeatures features_impl(const Animation& anim, double lambda, ThreadPool& pool) {
   MotionFeatures mf;
   const uint32_t n = anim.num_vertices, f = anim.num_frames;
   mf.num_vertices = n;
@@ -84,7 +80,7 @@ MotionFeatures features_impl(const Animation& anim, double lambda, WorkerPool& p
 
   // Frame-major work: frame j reads frames j..j+3 contiguously. Difference indices are clamped
   // to the last available one ("reuse the last available difference").
-  pool.parallel_for(f, [&](size_t jb, size_t je) {
+  pool.parallel_for(f, 1, [&](size_t jb, size_t je) {
     for (size_t j = jb; j < je; ++j) {
       const uint32_t j1 = std::min<uint32_t>(uint32_t(j), f - 2);
       const bool has2 = f >= 3, has3 = f >= 4;
@@ -132,7 +128,7 @@ MotionFeatures features_impl(const Animation& anim, double lambda, WorkerPool& p
 // of the paper, at O(F^2) per Lloyd iteration once the Gram matrix (O(F^2 N)) is built. The
 // automatic choice of K reuses the same matrix for every candidate K.
 
-Eigen::MatrixXd frame_gram(const MotionFeatures& mf, WorkerPool& pool) {
+Eigen::MatrixXd frame_gram(const MotionFeatures& mf, ThreadPool& pool) {
   const Eigen::Index f = mf.num_frames;
   const size_t n = mf.num_vertices;
   // Centring the columns does not change distances but removes the common offset, so
@@ -173,11 +169,13 @@ Eigen::MatrixXd frame_gram(const MotionFeatures& mf, WorkerPool& pool) {
         row[2 * v + 1] = t[v] - mean_t[v0 + v];
       }
     }
-    pool.parallel_for(size_t(blocks), [&](size_t bb, size_t be) {
+    // One row block per range, even for a few hundred frames (13 blocks for cow): each is a
+    // product of 16 x 512 by 512 x (up to F), well worth a wake-up.
+    pool.parallel_for(size_t(blocks), 1, [&](size_t bb, size_t be) {
       for (size_t i = bb; i < be; ++i) {
-        // Triangle rows grow with the block index: alternate small and large blocks so that
-        // contiguous ranges carry similar work.
-        const size_t b = i % 2 == 0 ? i / 2 : size_t(blocks) - 1 - i / 2;
+        // Triangle rows grow with the block index: the largest first, so the threads finish
+        // together.
+        const size_t b = size_t(blocks) - 1 - i;
         const Eigen::Index r0 = Eigen::Index(b) * kBlock, r1 = std::min(f, r0 + kBlock);
         g.block(r0, 0, r1 - r0, r1).noalias() +=
             x.block(r0, 0, r1 - r0, cols) * x.block(0, 0, r1, cols).transpose();
@@ -422,7 +420,7 @@ std::vector<uint32_t> gft_segments(const VertexAdjacency& adj, const std::vector
 // segmentation of it.
 void segment_cluster(const Animation& anim, const MotionFeatures& mf, const VertexAdjacency& adj,
                      Cluster& cl, int segments, uint64_t stream, const AnalysisOptions& o,
-                     WorkerPool& pool) {
+                     ThreadPool& pool) {
   size_t dim = 0;
   const std::vector<float> rows = spatial_rows(anim, mf, cl.frames, o.alpha, dim);
   const KMeansResult km = kmeans_points(rows.data(), anim.num_vertices, dim,
@@ -500,12 +498,12 @@ Status check_options(const Animation& anim, const AnalysisOptions& o) {
 // Public entry points
 
 MotionFeatures compute_motion_features(const Animation& anim, double lambda, int threads) {
-  WorkerPool pool(threads);
+  ThreadPool pool(threads);
   return features_impl(anim, lambda, pool);
 }
 
 int choose_clusters(const MotionFeatures& features, const AnalysisOptions& options) {
-  WorkerPool pool(options.threads);
+  ThreadPool pool(options.threads);
   return choose_clusters_gram(frame_gram(features, pool), options);
 }
 
@@ -518,8 +516,8 @@ namespace {
 
 // Temporal clustering of r.features (options.clusters; 0 = automatic): sets cluster_of_frame,
 // chosen_clusters and the clusters' frames; the clusters have no segments yet.
-void cluster_frames_impl(const AnalysisOptions& options, AnalysisResult& r, WorkerPool& pool) {
-  const auto t0 = Clock::now();
+void cluster_frames_impl(const AnalysisOptions& options, AnalysisResult& r, ThreadPool& pool) {
+  const Stopwatch t0;
   const uint32_t f = r.features.num_frames;
   std::vector<uint32_t> labels(f, 0);
   int k = options.clusters;
@@ -542,12 +540,12 @@ void cluster_frames_impl(const AnalysisOptions& options, AnalysisResult& r, Work
   for (uint32_t j = 0; j < f; ++j) r.clusters[r.cluster_of_frame[j]].frames.push_back(j);
   r.chosen_clusters = int(nclusters);
   r.chosen_segments = 0;
-  r.times.temporal_s = seconds_since(t0);
+  r.times.temporal_s = t0.seconds();
 }
 
 void segment_clusters_impl(const Animation& anim, const AnalysisOptions& options, AnalysisResult& r,
-                           WorkerPool& pool) {
-  const auto t0 = Clock::now();
+                           ThreadPool& pool) {
+  const Stopwatch t0;
   const int s = options.segments > 0 ? options.segments : choose_segments(anim.num_vertices);
   r.chosen_segments = s;
   const VertexAdjacency adj = build_vertex_adjacency(anim.num_vertices, anim.triangles);
@@ -555,7 +553,7 @@ void segment_clusters_impl(const Animation& anim, const AnalysisOptions& options
     segment_cluster(anim, r.features, adj, r.clusters[c], s, kSpatialStreamBase + c, options, pool);
   }
   assign_motion_classes(r, options);
-  r.times.spatial_s = seconds_since(t0);
+  r.times.spatial_s = t0.seconds();
 }
 
 Status check_features(const Animation& anim, const AnalysisResult& r) {
@@ -569,21 +567,21 @@ Status check_features(const Animation& anim, const AnalysisResult& r) {
 StatusOr<AnalysisResult> analyze_temporal(const Animation& anim, const AnalysisOptions& options) {
   MOCAST_RETURN_IF_ERROR(validate_status(anim));
   MOCAST_RETURN_IF_ERROR(check_options(anim, options));
-  const auto t_start = Clock::now();
-  WorkerPool pool(options.threads);
+  const Stopwatch t_start;
+  ThreadPool pool(options.threads);
   AnalysisResult r;
-  const auto t0 = Clock::now();
+  const Stopwatch t0;
   r.features = features_impl(anim, options.lambda, pool);
-  r.times.features_s = seconds_since(t0);
+  r.times.features_s = t0.seconds();
   cluster_frames_impl(options, r, pool);
-  r.times.total_s = seconds_since(t_start);
+  r.times.total_s = t_start.seconds();
   return r;
 }
 
 Status cluster_frames(const Animation& anim, const AnalysisOptions& options, AnalysisResult& result) {
   MOCAST_RETURN_IF_ERROR(check_options(anim, options));
   MOCAST_RETURN_IF_ERROR(check_features(anim, result));
-  WorkerPool pool(options.threads);
+  ThreadPool pool(options.threads);
   cluster_frames_impl(options, result, pool);
   result.times.spatial_s = 0;
   result.times.total_s = result.times.features_s + result.times.temporal_s;
@@ -594,7 +592,7 @@ Status segment_clusters(const Animation& anim, const AnalysisOptions& options, A
   MOCAST_RETURN_IF_ERROR(check_options(anim, options));
   MOCAST_RETURN_IF_ERROR(check_features(anim, result));
   if (result.clusters.empty()) return make_error(ErrorCode::kUsage, "segment_clusters needs clustered frames");
-  WorkerPool pool(options.threads);
+  ThreadPool pool(options.threads);
   segment_clusters_impl(anim, options, result, pool);
   result.times.total_s = result.times.features_s + result.times.temporal_s + result.times.spatial_s;
   return {};
@@ -610,10 +608,10 @@ std::vector<int> segment_candidates(uint32_t num_vertices) {
 }
 
 StatusOr<AnalysisResult> analyze(const Animation& anim, const AnalysisOptions& options) {
-  const auto t_start = Clock::now();
+  const Stopwatch t_start;
   MOCAST_ASSIGN_OR_RETURN(AnalysisResult r, analyze_temporal(anim, options));
   MOCAST_RETURN_IF_ERROR(segment_clusters(anim, options, r));
-  r.times.total_s = seconds_since(t_start);
+  r.times.total_s = t_start.seconds();
   return r;
 }
 

@@ -1,11 +1,7 @@
 #include "codec/decoder.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <atomic>
-#include <functional>
-#include <thread>
 
 #include "codec/connectivity.h"
 #include "codec/mesh_graph.h"
@@ -13,13 +9,11 @@
 #include "codec/vertex_order.h"
 #include "common/bytes.h"
 #include "common/fresh_memory.h"
+#include "common/thread_pool.h"
+#include "common/timer.h"
 
 namespace mocast {
 namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 const uint8_t* section_data(const uint8_t* file, const SectionEntry& e) { return file + e.offset; }
 
@@ -27,6 +21,10 @@ const uint8_t* section_data(const uint8_t* file, const SectionEntry& e) { return
 
 struct ProgressiveDecoder::State {
   DecoderOptions options;
+  // The threads of the basis rebuild and reconstruct(): options.pool, or one started by open()
+  // and kept for the decoder's life. Declared first so that it outlives basis_build's job.
+  std::unique_ptr<ThreadPool> own_pool;
+  ThreadPool* pool = nullptr;
   ContainerIndex index;
   StreamHeader header;
   StreamLayout layout;
@@ -82,7 +80,7 @@ StatusOr<uint64_t> ProgressiveDecoder::base_packet_size(const uint8_t* data, siz
 }
 
 Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch start;
   auto s = std::make_unique<State>();
   s->options = options;
   MOCAST_ASSIGN_OR_RETURN(StreamDescription description, describe_stream(data, size));
@@ -114,13 +112,19 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
   if (!s->new_to_old.empty()) {
     for (uint32_t& v : s->output_triangles) v = s->new_to_old[v];
   }
-  s->times.parse_s = seconds_since(start);
+  s->times.parse_s = start.seconds();
 
   // GFT bases: one per distinct vertex set (clusters often share segments). Helper threads
   // start on them now; SPIHT decoding needs none, so the calling thread decodes the chunks
   // meanwhile and joins in on the bases at the first reconstruct().
   s->adjacency = build_vertex_adjacency(h.num_vertices, s->coded_triangles);
-  s->basis_build = std::make_unique<SharedBasesBuild>(s->adjacency, s->layout.segment_vertices(), options.threads);
+  if (options.pool) {
+    s->pool = options.pool;
+  } else {
+    s->own_pool = std::make_unique<ThreadPool>(options.threads);
+    s->pool = s->own_pool.get();
+  }
+  s->basis_build = std::make_unique<SharedBasesBuild>(s->adjacency, s->layout.segment_vertices(), *s->pool);
 
   auto block_size = [&](const Block& block) { return uint32_t(s->layout.segments[block.segment].vertices.size()); };
   size_t block_bytes = 0;
@@ -151,7 +155,7 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
 }
 
 Status ProgressiveDecoder::State::decode_chunk_payload(const uint8_t* payload, size_t size, bool truncated) {
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch start;
   StatusOr<ChunkHeader> parsed = read_chunk_header(payload, size, units.size());
   if (!parsed.ok() && truncated && parsed.status().code() == ErrorCode::kTruncated) {
     ended = true;  // cut inside the chunk header: nothing of this chunk arrived
@@ -204,7 +208,7 @@ Status ProgressiveDecoder::State::decode_chunk_payload(const uint8_t* payload, s
           lane_models[lane] = source.take_probabilities();
           next_unit = u;
           ended = true;
-          times.spiht_s += seconds_since(start);
+          times.spiht_s += start.seconds();
           if (truncated && available < length) return {};
           return make_error(ErrorCode::kCorrupt, "chunk lane " + std::to_string(lane) + " ends inside unit " + std::to_string(u));
         }
@@ -220,7 +224,7 @@ Status ProgressiveDecoder::State::decode_chunk_payload(const uint8_t* payload, s
     return make_error(ErrorCode::kCorrupt, "chunk has " + std::to_string(size - offset) + " bytes after its lanes");
   }
   next_unit = end;
-  times.spiht_s += seconds_since(start);
+  times.spiht_s += start.seconds();
   return {};
 }
 
@@ -344,7 +348,7 @@ void ProgressiveDecoder::State::update_positions() {
     times.basis_s = basis_build->seconds();
     basis_build.reset();
   }
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch start;
   if (positions.empty()) {
     // Huge pages for the ~10 MB of a typical animation (see common/fresh_memory.h). Reserving
     // 2 MiB more than is used lets the last huge page lie wholly inside the allocation, so only
@@ -366,25 +370,20 @@ void ProgressiveDecoder::State::update_positions() {
     spectrum_size = std::max(spectrum_size, values);
     synthesis_size = std::max(synthesis_size, values * layout.cluster_frames[segment.cluster].size());
   }
-  // Segments write disjoint vertices of their cluster's frames: they run in parallel.
-  int threads = options.threads > 0 ? options.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::max(1, std::min<int>(threads, int(dirty.size())));
-  if (scratch.size() < size_t(threads)) scratch.resize(size_t(threads));
-  std::atomic<size_t> next{0};
-  auto work = [&](SynthesisScratch& memory) {
+  // Segments write disjoint vertices of their cluster's frames: they run in parallel, each
+  // thread in its own scratch (slot), kept across calls.
+  if (scratch.size() < size_t(pool->size())) scratch.resize(size_t(pool->size()));
+  pool->parallel_for(dirty.size(), 1, [&](size_t begin, size_t end, int slot) {
+    SynthesisScratch& memory = scratch[size_t(slot)];
     // Grown by the thread that uses it, so that the threads fault their memory in in parallel.
     if (memory.synthesis.size() < synthesis_size) memory.synthesis.resize(synthesis_size);
     if (memory.spectrum.size() < spectrum_size) {
       memory.spectrum.resize(spectrum_size);
       memory.coefficients.resize(spectrum_size);
     }
-    for (size_t k; (k = next.fetch_add(1)) < dirty.size();) reconstruct_segment(dirty[k], memory);
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work, std::ref(scratch[size_t(t)]));
-  work(scratch[0]);
-  for (auto& t : pool) t.join();
-  times.reconstruct_s = seconds_since(start);
+    for (size_t k = begin; k < end; ++k) reconstruct_segment(dirty[k], memory);
+  });
+  times.reconstruct_s = start.seconds();
 }
 
 void ProgressiveDecoder::State::describe(Animation& out) const {

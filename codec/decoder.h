@@ -6,7 +6,7 @@
 // and a malformed stream yields a specific error Status. A chunk cut short (a truncated
 // transfer) is not an error: it decodes as far as it goes, and the stream ends there.
 //
-// Thread safety: one decoder is used by one thread at a time. open() starts helper threads on
+// Thread safety: one decoder is used by one thread at a time. open() sets the pool's threads on
 // the GFT bases, which run on while chunks are decoded; the first reconstruct() joins in and
 // waits for them (a decoder destroyed before that stops them).
 #pragma once
@@ -23,12 +23,18 @@
 #include "codec/stream_layout.h"
 #include "common/animation.h"
 #include "common/status.h"
+#include "common/thread_pool.h"
 
 namespace mocast {
 
 struct DecoderOptions {
   FrameSkip skip;                     // the session's k1/k2; chunks must be filtered alike
-  int threads = 0;                    // for the basis rebuild; 0 = hardware concurrency
+  // The threads of the basis rebuild and of reconstruct(). A caller that opens many decoders
+  // (a viewer restarting, a server, a benchmark) passes its own pool, which must outlive the
+  // decoder; without one, open() starts a pool of `threads` (0 = hardware concurrency) that
+  // lives as long as the decoder. Results do not depend on either.
+  ThreadPool* pool = nullptr;
+  int threads = 0;
   bool restore_vertex_order = true;   // output in the original vertex order when the file has it
 };
 

@@ -1,7 +1,6 @@
 #include "codec/encoder.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <map>
 #include <optional>
@@ -18,12 +17,10 @@
 #include "codec/vertex_order.h"
 #include "common/bitio.h"
 #include "common/metrics.h"
+#include "common/timer.h"
 
 namespace mocast {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
 // Everything that does not depend on the quantisation step: computed once per (K, S)
 // candidate, reused by the step search.
@@ -110,9 +107,10 @@ void transform(const Prepared& p, const EncodeOptions& options, Transformed& t, 
   t.layout = make_stream_layout(n_all, t.maps.cluster_of_frame, t.maps.labels, t.maps.classes);
 
   if (options.progress) options.progress("basis", 0);
-  const auto basis_start = Clock::now();
-  const SharedBases bases = build_shared_bases(p.adjacency, t.layout.segment_vertices(), options.threads);
-  report.basis_s = seconds_since(basis_start);
+  const Stopwatch basis_start;
+  ThreadPool pool(options.threads);
+  const SharedBases bases = build_shared_bases(p.adjacency, t.layout.segment_vertices(), pool);
+  report.basis_s = basis_start.seconds();
 
   // Forward GFT of every frame of every segment, G = V^T X, then the temporal transform over
   // the cluster's frames and the per-rank weights (codec/temporal.h).
@@ -457,7 +455,7 @@ double choose_step(const Transformed& t, const EncodeOptions& options, double di
 
 StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const EncodeOptions& options,
                                                 EncodeReport* report_out) {
-  const auto start = Clock::now();
+  const Stopwatch start;
   EncodeReport report;
   MOCAST_RETURN_IF_ERROR(validate_status(anim));
   if (options.target_kg > 0 && options.target_bpvf > 0) {
@@ -471,10 +469,10 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
   Prepared prepared;
   MOCAST_RETURN_IF_ERROR(prepare(anim, options, prepared));
   if (options.progress) options.progress("analysis", 0);
-  const auto analysis_start = Clock::now();
+  const Stopwatch analysis_start;
   AnalysisOptions analysis_options = options.analysis;
   MOCAST_ASSIGN_OR_RETURN(prepared.analysis, analyze_temporal(prepared.coded, analysis_options));
-  const double analysis_s = seconds_since(analysis_start);
+  const double analysis_s = analysis_start.seconds();
 
   // Automatic K and S are chosen by rate-distortion: candidates are coded at equal quality and
   // the best wins (`better`). K: one cluster (the whole sequence in time order, which the
@@ -505,16 +503,16 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
   };
   std::optional<Candidate> best;
   auto try_candidate = [&]() -> Status {
-    const auto candidate_start = Clock::now();
+    const Stopwatch candidate_start;
     MOCAST_RETURN_IF_ERROR(segment_clusters(prepared.coded, analysis_options, prepared.analysis));
     Candidate candidate;
-    candidate.report.analysis_s = seconds_since(candidate_start);
+    candidate.report.analysis_s = candidate_start.seconds();
     transform(prepared, options, candidate.t, candidate.report);
     if (options.progress) options.progress("coding", 0);
-    const auto coding_start = Clock::now();
+    const Stopwatch coding_start;
     candidate.step = choose_step(candidate.t, options, diagonal, anim, best ? best->step : 0);
     candidate.coded = code_at(anim, candidate.t, options, candidate.step);
-    candidate.report.coding_s = seconds_since(coding_start);
+    candidate.report.coding_s = coding_start.seconds();
     EncodeReport::Candidate tried;
     tried.clusters = uint32_t(candidate.t.layout.cluster_frames.size());
     tried.kmeans_segments = uint32_t(prepared.analysis.chosen_segments);
@@ -522,7 +520,7 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
     tried.step = candidate.step;
     tried.draft_bytes = candidate.coded.draft.file.size();
     tried.kg_error = candidate.coded.q.kg_error;
-    tried.seconds = seconds_since(candidate_start);
+    tried.seconds = candidate_start.seconds();
     report.candidates.push_back(tried);
     if (!best || better(candidate.coded, best->coded)) {
       best = std::move(candidate);
@@ -565,7 +563,7 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
   report.analysis_s = analysis_s + best->report.analysis_s;
   report.basis_s = best->report.basis_s;
   report.coding_s = best->report.coding_s;
-  report.search_s = seconds_since(analysis_start);
+  report.search_s = analysis_start.seconds();
   Transformed t = std::move(best->t);
   t.coded = std::move(prepared.coded);
   t.analysis.features = std::move(prepared.analysis.features);
@@ -576,7 +574,7 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
   const EmbeddedStream& e = coded.e;
   const std::vector<size_t>& cuts = coded.cuts;
 
-  const auto rd_start = Clock::now();
+  const Stopwatch rd_start;
   const Animation& reference = options.store_vertex_order ? anim : t.coded;
   MOCAST_ASSIGN_OR_RETURN(std::vector<RdEntry> rd, measure_rd(reference, coded.draft.file, e, cuts, q.nonzero, options));
   // The step search works with quantise()'s error, which the decoder's single-precision
@@ -588,7 +586,7 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
     MOCAST_ASSIGN_OR_RETURN(rd, measure_rd(reference, coded.draft.file, e, cuts, q.nonzero, options));
   }
   Assembled final_file = assemble(anim, options, t, q, coded.chunks, step, rd, report);
-  report.rd_s = seconds_since(rd_start);
+  report.rd_s = rd_start.seconds();
 
   report.bytes = final_file.file.size();
   report.bpvf = bits_per_vertex_frame(report.bytes, anim.num_vertices, anim.num_frames);
@@ -600,7 +598,7 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
   report.base_bytes = final_file.base_bytes;
   report.connectivity_bits_per_triangle =
       anim.num_triangles() ? 8.0 * double(report.connectivity_bytes) / double(anim.num_triangles()) : 0;
-  report.total_s = seconds_since(start);
+  report.total_s = start.seconds();
   if (report_out) *report_out = report;
   return std::move(final_file.file);
 }

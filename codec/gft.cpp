@@ -1,10 +1,8 @@
 #include "codec/gft.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <map>
-#include <thread>
 
 namespace mocast {
 namespace {
@@ -81,38 +79,14 @@ SegmentBasis build_segment_basis(const VertexAdjacency& adjacency, const std::ve
   return basis;
 }
 
-std::vector<SegmentBasis> build_segment_bases(const VertexAdjacency& adjacency,
-                                              const std::vector<const std::vector<uint32_t>*>& segments,
-                                              int threads) {
-  std::vector<SegmentBasis> bases(segments.size());
-  if (threads <= 0) threads = int(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::min<int>(threads, int(segments.size()));
-  // Largest first so that the threads finish together.
-  std::vector<size_t> order(segments.size());
-  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(),
-                   [&](size_t a, size_t b) { return segments[a]->size() > segments[b]->size(); });
-  std::atomic<size_t> next{0};
-  auto work = [&] {
-    for (size_t i; (i = next.fetch_add(1)) < order.size();) {
-      bases[order[i]] = build_segment_basis(adjacency, *segments[order[i]]);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-  return bases;
-}
-
 SharedBases build_shared_bases(const VertexAdjacency& adjacency,
-                               const std::vector<const std::vector<uint32_t>*>& segments, int threads) {
-  return SharedBasesBuild(adjacency, segments, threads).finish();
+                               const std::vector<const std::vector<uint32_t>*>& segments, ThreadPool& pool) {
+  return SharedBasesBuild(adjacency, segments, pool).finish();
 }
 
 SharedBasesBuild::SharedBasesBuild(const VertexAdjacency& adjacency,
-                                   const std::vector<const std::vector<uint32_t>*>& segments, int threads)
-    : adjacency_(adjacency), start_(std::chrono::steady_clock::now()) {
+                                   const std::vector<const std::vector<uint32_t>*>& segments, ThreadPool& pool)
+    : adjacency_(adjacency) {
   std::map<std::vector<uint32_t>, uint32_t> unique;
   for (const std::vector<uint32_t>* segment : segments) {
     auto [it, inserted] = unique.emplace(*segment, uint32_t(to_build_.size()));
@@ -125,29 +99,16 @@ SharedBasesBuild::SharedBasesBuild(const VertexAdjacency& adjacency,
   for (size_t i = 0; i < order_.size(); ++i) order_[i] = i;
   std::stable_sort(order_.begin(), order_.end(),
                    [&](size_t a, size_t b) { return to_build_[a]->size() > to_build_[b]->size(); });
-  if (threads <= 0) threads = int(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::min<int>(threads, int(to_build_.size()));
-  for (int t = 1; t < threads; ++t) helpers_.emplace_back([this] { work(); });
-}
-
-SharedBasesBuild::~SharedBasesBuild() {
-  next_.store(order_.size());  // unfinished: the helpers stop after the basis they are on
-  for (auto& t : helpers_) t.join();
-}
-
-void SharedBasesBuild::work() {
-  for (size_t i; (i = next_.fetch_add(1)) < order_.size();) {
-    result_.bases[order_[i]] = build_segment_basis(adjacency_, *to_build_[order_[i]]);
-    if (done_.fetch_add(1) + 1 == order_.size()) {
-      seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  job_ = pool.start(order_.size(), 1, [this](size_t begin, size_t end, int) {
+    for (size_t i = begin; i < end; ++i) {
+      result_.bases[order_[i]] = build_segment_basis(adjacency_, *to_build_[order_[i]]);
+      if (done_.fetch_add(1) + 1 == order_.size()) seconds_ = clock_.seconds();
     }
-  }
+  });
 }
 
 SharedBases SharedBasesBuild::finish() {
-  work();
-  for (auto& t : helpers_) t.join();
-  helpers_.clear();
+  job_.wait();
   return std::move(result_);
 }
 

@@ -21,12 +21,12 @@
 
 #include <Eigen/Dense>
 #include <atomic>
-#include <chrono>
 #include <cstdint>
-#include <thread>
 #include <vector>
 
 #include "codec/mesh_graph.h"
+#include "common/thread_pool.h"
+#include "common/timer.h"
 
 namespace mocast {
 
@@ -41,31 +41,26 @@ struct SegmentBasis {
 // Canonical GFT basis of the segment `vertices` (ascending, unique global indices).
 SegmentBasis build_segment_basis(const VertexAdjacency& adjacency, const std::vector<uint32_t>& vertices);
 
-// Builds many bases on `threads` threads (0 = hardware concurrency). Results are independent of
-// the thread count: each basis is computed by the same single-threaded routine.
-std::vector<SegmentBasis> build_segment_bases(const VertexAdjacency& adjacency,
-                                              const std::vector<const std::vector<uint32_t>*>& segments,
-                                              int threads = 0);
-
 // Bases for a list of segments that may repeat (clusters often share a segment): one solve per
 // distinct vertex set, basis_of_segment[i] indexing `bases` for segments[i].
 struct SharedBases {
   std::vector<SegmentBasis> bases;
   std::vector<uint32_t> basis_of_segment;
 };
+// Each basis is computed by the same single-threaded routine, so the result does not depend on
+// the pool. Runs on `pool` and the calling thread.
 SharedBases build_shared_bases(const VertexAdjacency& adjacency,
-                               const std::vector<const std::vector<uint32_t>*>& segments, int threads = 0);
+                               const std::vector<const std::vector<uint32_t>*>& segments, ThreadPool& pool);
 
-// build_shared_bases in the background: the constructor starts threads - 1 helper threads (0 =
-// hardware concurrency) on the work, finish() has the calling thread join in and returns the
-// bases, the same as build_shared_bases gives. Lets a caller with other work (the decoder's
-// SPIHT decoding) use every core. `adjacency` and the segments must outlive the build. A build
-// destroyed before finish() is abandoned: the helpers stop after the basis they are on.
+// build_shared_bases in the background: the constructor starts the pool's workers on the bases
+// (largest first), finish() has the calling thread join in and returns the bases, the same as
+// build_shared_bases gives. Lets a caller with other work (the decoder's SPIHT decoding) use
+// every core. `adjacency`, the segments and the pool must outlive the build. A build destroyed
+// before finish() is abandoned: no further basis is started, the ones in progress are waited for.
 class SharedBasesBuild {
  public:
   SharedBasesBuild(const VertexAdjacency& adjacency, const std::vector<const std::vector<uint32_t>*>& segments,
-                   int threads = 0);
-  ~SharedBasesBuild();
+                   ThreadPool& pool);
   SharedBasesBuild(const SharedBasesBuild&) = delete;
   SharedBasesBuild& operator=(const SharedBasesBuild&) = delete;
 
@@ -74,16 +69,14 @@ class SharedBasesBuild {
   double seconds() const { return seconds_; }
 
  private:
-  void work();
-
   const VertexAdjacency& adjacency_;
   std::vector<const std::vector<uint32_t>*> to_build_;  // the distinct vertex sets: result_.bases
   std::vector<size_t> order_;                           // indices into to_build_, largest first
   SharedBases result_;
-  std::chrono::steady_clock::time_point start_;
-  std::atomic<size_t> next_{0}, done_{0};
+  Stopwatch clock_;
+  std::atomic<size_t> done_{0};
   double seconds_ = 0;  // written by the thread that completes the last basis
-  std::vector<std::thread> helpers_;
+  ParallelJob job_;     // last: abandoned before the members it uses are destroyed
 };
 
 }  // namespace mocast

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 namespace mocast {
@@ -14,81 +15,14 @@ uint64_t mix_seed(uint64_t a, uint64_t b) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// WorkerPool
-
-WorkerPool::WorkerPool(int threads) {
-  if (threads <= 0) threads = int(std::max(1u, std::thread::hardware_concurrency()));
-  for (int w = 1; w < threads; ++w) workers_.emplace_back([this, w] { worker_loop(w); });
-}
-
-WorkerPool::~WorkerPool() {
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    stop_ = true;
-  }
-  start_cv_.notify_all();
-  for (auto& t : workers_) t.join();
-}
-
-namespace {
-// Range [begin, end) of chunk `index` of `chunks` equal chunks of [0, n).
-std::pair<size_t, size_t> chunk_range(size_t n, int chunks, int index) {
-  return {n * size_t(index) / size_t(chunks), n * size_t(index + 1) / size_t(chunks)};
-}
-}  // namespace
-
-void WorkerPool::worker_loop(int index) {
-  uint64_t seen = 0;
-  for (;;) {
-    const std::function<void(size_t, size_t)>* job;
-    size_t n;
-    {
-      std::unique_lock<std::mutex> lock(mutex_);
-      start_cv_.wait(lock, [&] { return stop_ || generation_ != seen; });
-      if (stop_) return;
-      seen = generation_;
-      job = job_;
-      n = job_n_;
-    }
-    const auto [b, e] = chunk_range(n, size(), index);
-    if (b < e) (*job)(b, e);
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (--pending_ == 0) done_cv_.notify_one();
-    }
-  }
-}
-
-void WorkerPool::parallel_for(size_t n, const std::function<void(size_t, size_t)>& fn) {
-  // Small jobs are not worth a wake-up round trip (~10 us); the split never changes results.
-  constexpr size_t kMinParallel = 64;
-  if (workers_.empty() || n < kMinParallel) {
-    if (n > 0) fn(0, n);
-    return;
-  }
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    job_ = &fn;
-    job_n_ = n;
-    pending_ = int(workers_.size());
-    ++generation_;
-  }
-  start_cv_.notify_all();
-  const auto [b, e] = chunk_range(n, size(), 0);
-  if (b < e) fn(b, e);
-  std::unique_lock<std::mutex> lock(mutex_);
-  done_cv_.wait(lock, [&] { return pending_ == 0; });
-  job_ = nullptr;
-}
-
-// ---------------------------------------------------------------------------------------------
 // Lloyd driver, shared by the explicit-point and the Gram-matrix spaces.
 
 namespace {
 
-void run_parallel(WorkerPool* pool, size_t n, const std::function<void(size_t, size_t)>& fn) {
+// Per-point steps: one range per thread; below 64 points a wake-up costs more than the work.
+void run_parallel(ThreadPool* pool, size_t n, const std::function<void(size_t, size_t)>& fn) {
   if (pool) {
-    pool->parallel_for(n, fn);
+    pool->parallel_for(n, pool->even_grain(n, 64), fn);
   } else if (n > 0) {
     fn(0, n);
   }
@@ -239,7 +173,7 @@ class GramSpace {
 
 template <class Space>
 KMeansResult run_once(Space& space, size_t n, int k, SplitMix64& rng, int max_iterations,
-                      WorkerPool* pool) {
+                      ThreadPool* pool) {
   KMeansResult r;
   r.labels.assign(n, 0);
   r.sizes.assign(size_t(k), 0);
@@ -388,7 +322,7 @@ KMeansResult run_once(Space& space, size_t n, int k, SplitMix64& rng, int max_it
 }
 
 template <class Space>
-KMeansResult run_restarts(Space& space, size_t n, const KMeansOptions& options, WorkerPool* pool) {
+KMeansResult run_restarts(Space& space, size_t n, const KMeansOptions& options, ThreadPool* pool) {
   assert(n >= 1 && options.k >= 1);
   const int k = std::max(1, options.k);
   KMeansResult best;
@@ -404,7 +338,7 @@ KMeansResult run_restarts(Space& space, size_t n, const KMeansOptions& options, 
 }  // namespace
 
 KMeansResult kmeans_points(const float* points, size_t n, size_t dim, const KMeansOptions& options,
-                           WorkerPool* pool) {
+                           ThreadPool* pool) {
   assert(points != nullptr && dim >= 1);
   PointSpace space(points, n, dim, std::max(1, options.k));
   return run_restarts(space, n, options, pool);

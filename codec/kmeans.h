@@ -1,5 +1,5 @@
 // Deterministic k-means (Lloyd iterations, k-means++ seeding, restarts keeping the lowest
-// inertia) and the small helpers it needs: a portable RNG and a worker pool.
+// inertia) and the portable RNG it needs.
 //
 // Determinism: results depend only on the input, k, the seed and the restart count; never on
 // the thread count, the machine's standard library or the run. The RNG is our own
@@ -8,13 +8,11 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <condition_variable>
 #include <cstddef>
 #include <cstdint>
-#include <functional>
-#include <mutex>
-#include <thread>
 #include <vector>
+
+#include "common/thread_pool.h"
 
 namespace mocast {
 
@@ -43,35 +41,6 @@ class SplitMix64 {
 // Mixes two values into a seed (for per-restart, per-cluster streams).
 uint64_t mix_seed(uint64_t a, uint64_t b);
 
-// A fixed set of worker threads running parallel_for; the calling thread takes part.
-// threads <= 0 means std::thread::hardware_concurrency(). Not reentrant: one parallel_for at a
-// time per pool (the analysis uses one pool from one thread).
-class WorkerPool {
- public:
-  explicit WorkerPool(int threads = 0);
-  ~WorkerPool();
-  WorkerPool(const WorkerPool&) = delete;
-  WorkerPool& operator=(const WorkerPool&) = delete;
-
-  int size() const { return int(workers_.size()) + 1; }
-  // Calls fn(begin, end) on disjoint ranges covering [0, n), in parallel, and waits. The split
-  // depends on the pool size, so fn must produce per-index results that do not depend on the
-  // range (the analysis writes per-point outputs and reduces afterwards in index order).
-  void parallel_for(size_t n, const std::function<void(size_t, size_t)>& fn);
-
- private:
-  void worker_loop(int index);
-
-  std::vector<std::thread> workers_;
-  std::mutex mutex_;
-  std::condition_variable start_cv_, done_cv_;
-  const std::function<void(size_t, size_t)>* job_ = nullptr;
-  size_t job_n_ = 0;
-  uint64_t generation_ = 0;
-  int pending_ = 0;
-  bool stop_ = false;
-};
-
 struct KMeansOptions {
   int k = 2;                 // clusters wanted, >= 1 (asserted)
   int restarts = 4;          // independent k-means++ seedings; the lowest inertia wins
@@ -92,7 +61,7 @@ struct KMeansResult {
 // Precondition: n >= 1, dim >= 1, k >= 1 (asserted). k > n behaves as k = n.
 // `pool` (may be null) parallelises the assignment step; results do not depend on it.
 KMeansResult kmeans_points(const float* points, size_t n, size_t dim, const KMeansOptions& options,
-                           WorkerPool* pool = nullptr);
+                           ThreadPool* pool = nullptr);
 
 // Kernel k-means from the Gram matrix of the points (gram(i, j) = x_i . x_j, symmetric, for
 // the points after any centring): exactly Euclidean k-means on the points, at O(n^2) per

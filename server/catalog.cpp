@@ -1,6 +1,5 @@
 #include "server/catalog.h"
 
-#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +8,7 @@
 #include "codec/input.h"
 #include "codec/decoder.h"
 #include "codec/encoder.h"
+#include "common/timer.h"
 
 namespace mocast::server {
 
@@ -158,7 +158,7 @@ Status add_input(Catalog& catalog, const std::string& path, const LoadOptions& o
     last_percent = percent;
     if (options.progress) options.progress("encoding " + name + ": " + stage + " " + std::to_string(percent) + "%");
   };
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch clock;
   EncodeReport report;
   StatusOr<std::vector<uint8_t>> bytes = encode_animation(*anim, encode, &report);
   if (!bytes.ok()) return bytes.status().with_context(path);
@@ -173,7 +173,7 @@ Status add_input(Catalog& catalog, const std::string& path, const LoadOptions& o
   if (!item.ok()) return item.status().with_context(path);
   const std::string added = catalog.add(std::move(item).value());
   if (options.progress) {
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double s = clock.seconds();
     options.progress("encoded " + path + " as '" + added + "': " + std::to_string(report.bytes) + " bytes, " +
                      std::to_string(report.chunks) + " chunks, KG " + std::to_string(report.kg_error) + "%, " +
                      std::to_string(s) + " s");

@@ -116,7 +116,7 @@ TEST_CASE("k-means finds separated blobs, deterministically and thread-independe
   KMeansOptions o;
   o.k = 3;
   const KMeansResult a = kmeans_points(pts.data(), n, dim, o);
-  WorkerPool pool(2);
+  ThreadPool pool(2);
   const KMeansResult b = kmeans_points(pts.data(), n, dim, o, &pool);
   CHECK(a.labels == b.labels);
   CHECK(a.inertia == b.inertia);

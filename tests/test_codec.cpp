@@ -109,12 +109,9 @@ TEST_CASE("the decoder's GFT basis is identical to the encoder's", "[codec][gft]
   std::vector<uint32_t> segment;
   for (uint32_t v = 0; v < 200; ++v) segment.push_back(v);
   const SegmentBasis a = build_segment_basis(adjacency, segment);
-  const std::vector<const std::vector<uint32_t>*> many(5, &segment);
-  const auto b = build_segment_bases(adjacency, many, 2);
-  for (const SegmentBasis& basis : b) {
-    REQUIRE(basis.vectors.rows() == a.vectors.rows());
-    REQUIRE(std::memcmp(basis.vectors.data(), a.vectors.data(), sizeof(float) * size_t(a.vectors.size())) == 0);
-  }
+  const SegmentBasis b = build_segment_basis(adjacency, segment);
+  REQUIRE(b.vectors.rows() == a.vectors.rows());
+  REQUIRE(std::memcmp(b.vectors.data(), a.vectors.data(), sizeof(float) * size_t(a.vectors.size())) == 0);
   // Orthonormal, ascending eigenvalues, first eigenvalue ~0 for a connected piece.
   const Eigen::MatrixXd gram = a.vectors.cast<double>().transpose() * a.vectors.cast<double>();
   REQUIRE((gram - Eigen::MatrixXd::Identity(gram.rows(), gram.cols())).cwiseAbs().maxCoeff() < 1e-4);
@@ -129,10 +126,12 @@ TEST_CASE("shared bases built in the background equal the direct ones; an unfini
   for (uint32_t v = 0; v < 120; ++v) sets[v % 3].push_back(v);
   for (uint32_t v = 0; v < 60; ++v) sets[3].push_back(v);
   const std::vector<const std::vector<uint32_t>*> segments = {&sets[0], &sets[3], &sets[1], &sets[0], &sets[2], &sets[3]};
-  const SharedBases direct = build_shared_bases(adjacency, segments, 1);
+  ThreadPool serial(1);
+  const SharedBases direct = build_shared_bases(adjacency, segments, serial);
   REQUIRE(direct.bases.size() == 4);
   for (int threads : {1, 2, 3}) {
-    SharedBasesBuild build(adjacency, segments, threads);
+    ThreadPool pool(threads);
+    SharedBasesBuild build(adjacency, segments, pool);
     const SharedBases background = build.finish();
     CHECK(build.seconds() > 0);
     CHECK(background.basis_of_segment == direct.basis_of_segment);
@@ -144,7 +143,8 @@ TEST_CASE("shared bases built in the background equal the direct ones; an unfini
       CHECK(std::memcmp(x.data(), y.data(), sizeof(float) * size_t(x.size())) == 0);
     }
   }
-  { SharedBasesBuild abandoned(adjacency, segments, 2); }  // must neither hang nor crash
+  ThreadPool pool(2);
+  { SharedBasesBuild abandoned(adjacency, segments, pool); }  // must neither hang nor crash
 }
 
 TEST_CASE("repeated eigenvalues get a canonical basis", "[gft]") {

@@ -5,16 +5,9 @@
 #include <cmath>
 
 #include "codec/decoder.h"
+#include "common/timer.h"
 
 namespace mocast::viewer {
-
-namespace {
-
-double steady_seconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-}  // namespace
 
 StatusOr<std::unique_ptr<FileSource>> FileSource::open(std::vector<uint8_t> file, std::string label,
                                                        const SourceSettings& settings, Clock clock) {

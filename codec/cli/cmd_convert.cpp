@@ -1,12 +1,12 @@
 // mocast convert <input> <output>: reads any input format and writes an OBJ frame folder or a
 // .pc2 point cache (plus its connectivity .obj), following common/io.h write_animation().
-#include <chrono>
 #include <cstdio>
 #include <memory>
 
 #include "codec/cli/commands.h"
 #include "codec/input.h"
 #include "common/io.h"
+#include "common/timer.h"
 
 namespace mocast::cli {
 namespace {
@@ -24,15 +24,14 @@ const char* output_format_name(const std::string& output) {
 }
 
 int run_convert(ConvertOptions opts) {
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch clock;
   auto anim = load_animation(opts.input, opts.read);
   if (!anim.ok()) return report_error("convert", anim.status());
   WriteOptions write;
   write.overwrite = opts.force;
   const Status written = write_animation(*anim, opts.output, write);
   if (!written.ok()) return report_error("convert", written);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds = clock.seconds();
 
   if (opts.json) {
     nlohmann::json j;

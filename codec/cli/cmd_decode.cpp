@@ -1,5 +1,4 @@
 // mocast decode <file> -o <out>: decode a .mocast stream, or a prefix of it, to frames.
-#include <chrono>
 #include <cstdio>
 #include <memory>
 
@@ -7,6 +6,7 @@
 #include "codec/input.h"
 #include "codec/decoder.h"
 #include "common/metrics.h"
+#include "common/timer.h"
 
 namespace mocast::cli {
 namespace {
@@ -28,10 +28,10 @@ int run_decode(const DecodeCliOptions& opts) {
   limits.max_chunks = opts.chunks < 0 ? 0 : uint32_t(opts.chunks) + 1;
   limits.max_bytes = opts.bytes;
   limits.options.skip = {opts.k1, opts.k2};
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch clock;
   DecodeSummary summary;
   auto anim = decode_file(*file, limits, &summary);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds = clock.seconds();
   if (!anim.ok()) return report_error("decode", anim.status());
   WriteOptions write;
   write.overwrite = opts.force;

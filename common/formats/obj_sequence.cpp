@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "common/formats/format_util.h"
+#include "common/thread_pool.h"
 
 namespace mocast::formats {
 
@@ -373,42 +374,38 @@ Status check_same_connectivity(const FirstFrame& first, const std::string& path,
                         std::to_string(a.size() / 3) + " triangles)");
 }
 
-// Parses frames [1, files.size()) into anim.frame(i) on a few threads. Workers claim frames in
-// increasing order and stop claiming after any failure, so every frame before the first
+// Parses frames [1, files.size()) into anim.frame(i) on a few threads. Frames are claimed in
+// increasing order and those after a failed one are skipped, so every frame before the first
 // failing one is parsed and the reported error is the same as a sequential read would give.
 Status read_later_frames(const std::vector<std::string>& files, const FirstFrame& first,
                          Animation& anim) {
   const size_t count = files.size();
+  if (count <= 1) return {};
   std::vector<Status> results(count);
-  std::atomic<size_t> next{1};
-  std::atomic<bool> failed{false};
-  auto worker = [&] {
+  std::atomic<size_t> first_failure{count};
+  ThreadPool pool(int(std::min<size_t>({std::max(1u, std::thread::hardware_concurrency()), 8, count - 1})));
+  struct Scratch {
     std::string text;
     ObjMesh mesh;
-    for (;;) {
-      if (failed.load()) return;
-      const size_t i = next.fetch_add(1);
-      if (i >= count) return;
-      Status status = read_file_text(files[i], text);
-      if (status.ok()) status = parse_obj_text(text, files[i], mesh);
-      if (status.ok()) status = check_same_connectivity(first, files[i], text, mesh);
+  };
+  std::vector<Scratch> scratch(size_t(pool.size()));
+  pool.parallel_for(count - 1, 1, [&](size_t begin, size_t end, int slot) {
+    Scratch& own = scratch[size_t(slot)];
+    for (size_t i = begin + 1; i < end + 1; ++i) {
+      if (i > first_failure.load()) return;
+      Status status = read_file_text(files[i], own.text);
+      if (status.ok()) status = parse_obj_text(own.text, files[i], own.mesh);
+      if (status.ok()) status = check_same_connectivity(first, files[i], own.text, own.mesh);
       if (status.ok()) {
-        std::copy(mesh.positions.begin(), mesh.positions.end(), anim.frame(uint32_t(i)));
+        std::copy(own.mesh.positions.begin(), own.mesh.positions.end(), anim.frame(uint32_t(i)));
       } else {
         results[i] = status;
-        failed.store(true);
+        size_t seen = first_failure.load();
+        while (i < seen && !first_failure.compare_exchange_weak(seen, i)) {
+        }
       }
     }
-  };
-  const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
-  const size_t thread_count = std::min<size_t>({hardware, 8, count - 1});
-  if (thread_count <= 1) {
-    worker();
-  } else {
-    std::vector<std::thread> threads;
-    for (size_t t = 0; t < thread_count; ++t) threads.emplace_back(worker);
-    for (std::thread& thread : threads) thread.join();
-  }
+  });
   for (const Status& status : results) MOCAST_RETURN_IF_ERROR(status);
   return {};
 }
