@@ -5,14 +5,11 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
-#include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <mutex>
-#include <thread>
 
 #include "codec/analysis.h"
 #include "codec/connectivity.h"
@@ -21,6 +18,8 @@
 #include "codec/stream_header.h"
 #include "common/bytes.h"
 #include "common/metrics.h"
+#include "common/thread_pool.h"
+#include "common/timer.h"
 
 namespace mocast::bench {
 
@@ -64,8 +63,6 @@ std::string PcaLayout::name() const {
 }
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
 
 // What every layout shares: the animation in the connectivity coder's numbering, the KG
 // denominator, the segmentation and its GFT bases.
@@ -129,8 +126,9 @@ Status prepare(const Animation& anim, int threads, Shared& s) {
   const VertexAdjacency adjacency = build_vertex_adjacency(s.N, s.coded.triangles);
   std::vector<const std::vector<uint32_t>*> lists;
   for (const auto& seg : s.segments) lists.push_back(&seg);
-  const std::vector<SegmentBasis> bases = build_segment_bases(adjacency, lists, threads);
-  for (const SegmentBasis& b : bases) s.gft.push_back(b.vectors.cast<double>());
+  ThreadPool pool(threads);
+  const SharedBases bases = build_shared_bases(adjacency, lists, pool);
+  for (uint32_t b : bases.basis_of_segment) s.gft.push_back(bases.bases[b].vectors.cast<double>());
   return {};
 }
 
@@ -606,7 +604,7 @@ PcaPoint search(const Shared& s, const Decomposition& d, const PcaLayout& layout
 }  // namespace
 
 StatusOr<PcaResult> run_pca_anchor(const Animation& anim, const PcaOptions& options) {
-  const auto t0 = Clock::now();
+  const Stopwatch clock;
   MOCAST_RETURN_IF_ERROR(validate_status(anim));
   Shared s;
   MOCAST_RETURN_IF_ERROR(prepare(anim, options.threads, s));
@@ -633,10 +631,10 @@ StatusOr<PcaResult> run_pca_anchor(const Animation& anim, const PcaOptions& opti
     it->layouts.push_back(i);
   }
   std::vector<std::vector<PcaPoint>> per_layout(layouts.size());
-  std::atomic<size_t> next{0};
   std::mutex progress_mutex;
-  auto worker = [&] {
-    for (size_t t; (t = next++) < tasks.size();) {
+  ThreadPool pool(options.threads);
+  pool.parallel_for(tasks.size(), 1, [&](size_t begin, size_t end) {
+    for (size_t t = begin; t < end; ++t) {
       const Task& task = tasks[t];
       bool spectral = false;
       for (size_t li : task.layouts) spectral |= layouts[li].gft;
@@ -653,13 +651,7 @@ StatusOr<PcaResult> run_pca_anchor(const Animation& anim, const PcaOptions& opti
           }
         }
     }
-  };
-  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-  const size_t n_threads = std::min<size_t>(tasks.size(), options.threads > 0 ? size_t(options.threads) : hw);
-  std::vector<std::thread> pool;
-  for (size_t i = 1; i < n_threads; ++i) pool.emplace_back(worker);
-  worker();
-  for (auto& th : pool) th.join();
+  });
 
   PcaResult result;
   result.segments = uint32_t(s.segments.size());
@@ -679,7 +671,7 @@ StatusOr<PcaResult> run_pca_anchor(const Animation& anim, const PcaOptions& opti
       result.best.push_back(none);
     }
   }
-  result.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  result.seconds = clock.seconds();
   return result;
 }
 
