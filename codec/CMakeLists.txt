@@ -9,8 +9,9 @@ set(MOCAST_DECODER_SOURCES
   stream_policy.cpp temporal.cpp vertex_order.cpp)
 list(TRANSFORM MOCAST_DECODER_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 add_library(mocast_decoder STATIC ${MOCAST_DECODER_SOURCES})
-target_link_libraries(mocast_decoder PUBLIC mocast_common Eigen3::Eigen Threads::Threads
-  PRIVATE PkgConfig::ZSTD)
+target_link_libraries(mocast_decoder PUBLIC mocast_common Eigen3::Eigen Threads::Threads)
+# For the WebAssembly build, which compiles these sources itself (web/wasm/CMakeLists.txt).
+set(MOCAST_DECODER_SOURCES "${MOCAST_DECODER_SOURCES}" PARENT_SCOPE)
 
 # mocast_codec: the decoder plus the encoder side (motion analysis, k-means, rate control) and
 # the loading of any input a program takes (codec/input.h). A pure library: no network, no GL.

@@ -10,8 +10,6 @@
 //     zigzag varints of the difference to the previous index.
 #include "codec/connectivity.h"
 
-#include <zstd.h>
-
 #include <algorithm>
 #include <bit>
 #include <cassert>
@@ -21,6 +19,8 @@
 #include <unordered_map>
 
 #include "common/bitio.h"
+#include "common/bytes.h"
+#include "common/zstd.h"
 
 namespace mocast {
 
@@ -86,37 +86,14 @@ bool get_uint(RangeDecoder& rc, IntKind kind, uint32_t* value) {
 }
 
 // ------------------------------------------------------------------------------------------
-// Byte helpers.
+// Byte fields: LEB128 varints (common/bytes.h); counts and indices are 32-bit.
 
-void put_varint(std::vector<uint8_t>& out, uint64_t v) {
-  while (v >= 0x80) { out.push_back(uint8_t(v | 0x80)); v >>= 7; }
-  out.push_back(uint8_t(v));
+Status read_u32(ByteReader& in, uint32_t& v, const char* what) {
+  uint64_t value = 0;
+  MOCAST_RETURN_IF_ERROR(in.varint_max(value, 0xFFFFFFFFu, what).with_context("connectivity"));
+  v = uint32_t(value);
+  return Status::ok_status();
 }
-
-struct ByteCursor {
-  const uint8_t* data;
-  size_t size;
-  size_t pos = 0;
-  size_t left() const { return size - pos; }
-  // Reads a varint of at most 32 bits.
-  Status varint32(uint32_t* v, const char* what) {
-    uint64_t value = 0;
-    for (int shift = 0; shift < 35; shift += 7) {
-      if (pos >= size) return make_error(ErrorCode::kTruncated, std::string("connectivity: stream ends in ") + what);
-      const uint8_t byte = data[pos++];
-      value |= uint64_t(byte & 0x7F) << shift;
-      if ((byte & 0x80) == 0) {
-        if (value > 0xFFFFFFFFu) break;
-        *v = uint32_t(value);
-        return Status::ok_status();
-      }
-    }
-    return make_error(ErrorCode::kCorrupt, std::string("connectivity: bad varint for ") + what);
-  }
-};
-
-uint32_t zigzag(int64_t v) { return uint32_t(v < 0 ? ((-v) << 1) - 1 : v << 1); }
-int64_t unzigzag(uint32_t v) { return (v & 1) ? -int64_t((uint64_t(v) + 1) >> 1) : int64_t(v >> 1); }
 
 // ------------------------------------------------------------------------------------------
 // Encoder side: the closed manifold the traversal walks.
@@ -437,20 +414,16 @@ void put_vertex_kinds(RangeEncoder& rc, const ClosedMesh& mesh, const std::vecto
 
 std::vector<uint8_t> compress_fallback(const std::vector<uint32_t>& fallback, const std::vector<uint32_t>& old_to_new,
                                        size_t* raw_size) {
-  std::vector<uint8_t> raw;
+  ByteWriter raw;
   int64_t previous = 0;
   for (uint32_t v : fallback) {
     const int64_t index = old_to_new[v];
-    put_varint(raw, zigzag(index - previous));
+    raw.svarint(index - previous);
     previous = index;
   }
   *raw_size = raw.size();
-  if (raw.empty()) return {};
-  std::vector<uint8_t> packed(ZSTD_compressBound(raw.size()));
-  const size_t got = ZSTD_compress(packed.data(), packed.size(), raw.data(), raw.size(), 9);
-  assert(!ZSTD_isError(got));
-  packed.resize(got);
-  return packed;
+  if (raw.size() == 0) return {};
+  return zstd_compress(raw.data().data(), raw.size(), 9);
 }
 
 // ------------------------------------------------------------------------------------------
@@ -621,19 +594,19 @@ struct Header {
   uint32_t range_bytes = 0, fallback_raw_bytes = 0, fallback_zstd_bytes = 0;
 };
 
-Status read_header(ByteCursor& in, uint32_t max_vertices, uint32_t max_triangles, Header* h) {
-  if (in.left() < 5) return make_error(ErrorCode::kTruncated, "connectivity: stream shorter than its header");
-  if (std::memcmp(in.data, kMagic, 4) != 0) return corrupt("bad magic");
-  if (in.data[4] != kFormatVersion)
-    return make_error(ErrorCode::kVersion, "connectivity: format version " + std::to_string(in.data[4]) + " unknown");
-  in.pos = 5;
-  MOCAST_RETURN_IF_ERROR(in.varint32(&h->num_vertices, "vertex count"));
-  MOCAST_RETURN_IF_ERROR(in.varint32(&h->traversal_triangles, "traversal triangle count"));
-  MOCAST_RETURN_IF_ERROR(in.varint32(&h->traversal_vertices, "traversal vertex count"));
-  MOCAST_RETURN_IF_ERROR(in.varint32(&h->fallback_triangles, "fallback triangle count"));
-  MOCAST_RETURN_IF_ERROR(in.varint32(&h->range_bytes, "symbol stream size"));
-  MOCAST_RETURN_IF_ERROR(in.varint32(&h->fallback_raw_bytes, "fallback size"));
-  MOCAST_RETURN_IF_ERROR(in.varint32(&h->fallback_zstd_bytes, "fallback packed size"));
+Status read_header(ByteReader& in, uint32_t max_vertices, uint32_t max_triangles, Header* h) {
+  const uint8_t* magic = nullptr;
+  if (!in.bytes(magic, 5, "header").ok()) return make_error(ErrorCode::kTruncated, "connectivity: stream shorter than its header");
+  if (std::memcmp(magic, kMagic, 4) != 0) return corrupt("bad magic");
+  if (magic[4] != kFormatVersion)
+    return make_error(ErrorCode::kVersion, "connectivity: format version " + std::to_string(magic[4]) + " unknown");
+  MOCAST_RETURN_IF_ERROR(read_u32(in, h->num_vertices, "vertex count"));
+  MOCAST_RETURN_IF_ERROR(read_u32(in, h->traversal_triangles, "traversal triangle count"));
+  MOCAST_RETURN_IF_ERROR(read_u32(in, h->traversal_vertices, "traversal vertex count"));
+  MOCAST_RETURN_IF_ERROR(read_u32(in, h->fallback_triangles, "fallback triangle count"));
+  MOCAST_RETURN_IF_ERROR(read_u32(in, h->range_bytes, "symbol stream size"));
+  MOCAST_RETURN_IF_ERROR(read_u32(in, h->fallback_raw_bytes, "fallback size"));
+  MOCAST_RETURN_IF_ERROR(read_u32(in, h->fallback_zstd_bytes, "fallback packed size"));
   auto limit = [](const std::string& what) { return make_error(ErrorCode::kLimit, "connectivity: " + what); };
   if (h->num_vertices > max_vertices) return limit(std::to_string(h->num_vertices) + " vertices exceed the limit");
   if (h->fallback_triangles > max_triangles) return limit("fallback triangles exceed the limit");
@@ -677,18 +650,20 @@ Status decode_vertex_kinds(RangeDecoder& rc, const Header& h, std::vector<uint32
   return Status::ok_status();
 }
 
-Status decode_fallback(ByteCursor& in, const Header& h, std::vector<uint32_t>& triangles) {
+Status decode_fallback(ByteReader& in, const Header& h, std::vector<uint32_t>& triangles) {
   if (h.fallback_triangles == 0) return Status::ok_status();
-  std::vector<uint8_t> raw(h.fallback_raw_bytes);
-  const size_t got = ZSTD_decompress(raw.data(), raw.size(), in.data + in.pos, h.fallback_zstd_bytes);
-  if (ZSTD_isError(got) || got != raw.size()) return corrupt("fallback triangles do not decompress");
-  in.pos += h.fallback_zstd_bytes;
-  ByteCursor r{raw.data(), raw.size()};
+  const uint8_t* packed = nullptr;
+  MOCAST_RETURN_IF_ERROR(in.bytes(packed, h.fallback_zstd_bytes, "fallback triangles").with_context("connectivity"));
+  MOCAST_ASSIGN_OR_RETURN(const std::vector<uint8_t> raw,
+                          zstd_decompress_exact(packed, h.fallback_zstd_bytes, h.fallback_raw_bytes,
+                                                "connectivity fallback triangles"));
+  ByteReader r(raw);
   int64_t previous = 0;
   for (uint64_t k = 0; k < 3 * uint64_t(h.fallback_triangles); ++k) {
-    uint32_t z;
-    MOCAST_RETURN_IF_ERROR(r.varint32(&z, "fallback index"));
-    const int64_t index = previous + unzigzag(z);
+    int64_t delta = 0;
+    MOCAST_RETURN_IF_ERROR(r.svarint(delta, "fallback index").with_context("connectivity"));
+    if (delta < -(int64_t(1) << 32) || delta > (int64_t(1) << 32)) return corrupt("fallback index out of range");
+    const int64_t index = previous + delta;
     if (index < 0 || index >= int64_t(h.num_vertices)) return corrupt("fallback index out of range");
     triangles.push_back(uint32_t(index));
     previous = index;
@@ -728,26 +703,28 @@ ConnectivityEncoding encode_connectivity(const std::vector<uint32_t>& triangles,
   size_t fallback_raw = 0;
   const std::vector<uint8_t> fallback = compress_fallback(mesh.fallback, old_to_new, &fallback_raw);
 
-  std::vector<uint8_t>& out = result.bytes;
-  out.assign(kMagic, kMagic + 4);
-  out.push_back(kFormatVersion);
+  ByteWriter out;
+  out.bytes(kMagic, 4);
+  out.u8(kFormatVersion);
   for (uint64_t v : {uint64_t(num_vertices), uint64_t(mesh.triangle_count()), uint64_t(mesh.trav_to_mesh.size()),
                      uint64_t(mesh.fallback.size() / 3), uint64_t(symbols.size()), uint64_t(fallback_raw),
                      uint64_t(fallback.size())})
-    put_varint(out, v);
-  out.insert(out.end(), symbols.begin(), symbols.end());
-  out.insert(out.end(), fallback.begin(), fallback.end());
+    out.varint(v);
+  out.bytes(symbols);
+  out.bytes(fallback);
+  result.bytes = out.take();
   return result;
 }
 
 StatusOr<DecodedConnectivity> decode_connectivity(const uint8_t* data, size_t size, uint32_t max_vertices,
                                                   uint32_t max_triangles) {
-  ByteCursor in{data, size};
+  ByteReader in(data, size);
   Header h;
   MOCAST_RETURN_IF_ERROR(read_header(in, max_vertices, max_triangles, &h));
 
-  RangeDecoder rc(in.data + in.pos, h.range_bytes, kContextCount);
-  in.pos += h.range_bytes;
+  const uint8_t* symbols = nullptr;
+  MOCAST_RETURN_IF_ERROR(in.bytes(symbols, h.range_bytes, "symbol stream").with_context("connectivity"));
+  RangeDecoder rc(symbols, h.range_bytes, kContextCount);
   std::vector<uint32_t> traversal;
   MOCAST_RETURN_IF_ERROR(TraversalDecoder(rc, h.traversal_triangles, h.traversal_vertices).run(traversal));
   std::vector<uint32_t> trav_to_new;
@@ -766,7 +743,7 @@ StatusOr<DecodedConnectivity> decode_connectivity(const uint8_t* data, size_t si
   if (result.triangles.size() / 3 + h.fallback_triangles > max_triangles)
     return make_error(ErrorCode::kLimit, "connectivity: triangles exceed the limit");
   MOCAST_RETURN_IF_ERROR(decode_fallback(in, h, result.triangles));
-  if (in.pos != size) return corrupt("trailing bytes after the connectivity stream");
+  if (in.left() != 0) return corrupt("trailing bytes after the connectivity stream");
   return result;
 }
 

@@ -1,9 +1,8 @@
 #include "codec/stream_header.h"
 
-#include <zstd.h>
-
 #include "codec/container.h"
 #include "common/bytes.h"
+#include "common/zstd.h"
 
 namespace mocast {
 
@@ -80,13 +79,10 @@ std::vector<uint8_t> write_maps(const StreamMaps& maps) {
   w.varint(maps.block_top_plane.size());
   for (int8_t p : maps.block_top_plane) w.svarint(p);
   const std::vector<uint8_t>& raw = w.data();
-  std::vector<uint8_t> out(ZSTD_compressBound(raw.size()) + 10);
-  ByteWriter prefix;
-  prefix.varint(raw.size());
-  const size_t n = ZSTD_compress(out.data() + prefix.size(), out.size() - prefix.size(), raw.data(), raw.size(), 19);
-  std::copy(prefix.data().begin(), prefix.data().end(), out.begin());
-  out.resize(prefix.size() + n);
-  return out;
+  ByteWriter out;
+  out.varint(raw.size());
+  zstd_compress_append(raw.data(), raw.size(), 19, out.data());
+  return out.take();
 }
 
 StatusOr<StreamMaps> read_maps(const uint8_t* data, size_t size, const StreamHeader& h) {
@@ -96,11 +92,8 @@ StatusOr<StreamMaps> read_maps(const uint8_t* data, size_t size, const StreamHea
   const uint64_t bound = uint64_t(h.num_frames) * 6 + uint64_t(h.clusters) * (uint64_t(h.num_vertices) * 12 + 16) +
                          uint64_t(h.num_vertices) * h.clusters * 12 + 64;
   MOCAST_RETURN_IF_ERROR(outer.varint_max(raw_size, std::min<uint64_t>(bound, uint64_t(1) << 31), "MAPS size"));
-  std::vector<uint8_t> raw(static_cast<size_t>(raw_size));
-  const size_t got = ZSTD_decompress(raw.data(), raw.size(), outer.cursor(), outer.left());
-  if (ZSTD_isError(got) || got != raw.size()) {
-    return make_error(ErrorCode::kCorrupt, "MAPS: zstd payload does not inflate to its declared size");
-  }
+  MOCAST_ASSIGN_OR_RETURN(const std::vector<uint8_t> raw,
+                          zstd_decompress_exact(outer.cursor(), outer.left(), size_t(raw_size), "MAPS"));
   ByteReader r(raw);
   StreamMaps maps;
   uint64_t v = 0;

@@ -1,8 +1,7 @@
 #include "codec/vertex_order.h"
 
-#include <zstd.h>
-
 #include "common/bytes.h"
+#include "common/zstd.h"
 
 namespace mocast {
 
@@ -13,17 +12,14 @@ std::vector<uint8_t> write_vertex_order(const std::vector<uint32_t>& new_to_old)
     w.svarint(int64_t(v) - previous - 1);  // identity order codes as all zeros
     previous = v;
   }
-  std::vector<uint8_t> out(ZSTD_compressBound(w.size()));
-  const size_t n = ZSTD_compress(out.data(), out.size(), w.data().data(), w.size(), 19);
-  out.resize(n);
-  return out;
+  return zstd_compress(w.data().data(), w.size(), 19);
 }
 
 StatusOr<std::vector<uint32_t>> read_vertex_order(const uint8_t* data, size_t size, uint32_t num_vertices) {
-  std::vector<uint8_t> raw(size_t(num_vertices) * 5 + 16);  // a varint of a 32-bit delta is <= 5 bytes
-  const size_t got = ZSTD_decompress(raw.data(), raw.size(), data, size);
-  if (ZSTD_isError(got)) return make_error(ErrorCode::kCorrupt, "VORD: bad zstd payload");
-  ByteReader r(raw.data(), got);
+  // A varint of a 32-bit delta is at most 5 bytes.
+  MOCAST_ASSIGN_OR_RETURN(const std::vector<uint8_t> raw,
+                          zstd_decompress_at_most(data, size, size_t(num_vertices) * 5 + 16, "VORD"));
+  ByteReader r(raw);
   std::vector<uint32_t> order(num_vertices);
   std::vector<bool> seen(num_vertices, false);
   int64_t previous = -1;

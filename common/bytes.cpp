@@ -31,8 +31,7 @@ uint32_t crc32(const uint8_t* data, size_t size, uint32_t seed) {
 
 Status ByteReader::get_le(uint64_t& v, int n, const char* what) {
   if (left() < size_t(n)) return truncated(what, size_t(n), left());
-  v = 0;
-  for (int i = 0; i < n; ++i) v |= uint64_t(data_[pos_ + i]) << (8 * i);
+  v = load_le(data_ + pos_, n);
   pos_ += size_t(n);
   return {};
 }

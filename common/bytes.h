@@ -1,9 +1,13 @@
-// Little-endian byte writer and a bounds-checked byte reader with LEB128 varints and CRC32.
+// The one little-endian byte writer and bounds-checked byte reader (with LEB128 varints), and
+// CRC32: for the .mocast sections, the connectivity coder and the binary file formats.
 //
-// ByteReader never reads past its buffer: every read checks the bytes left and returns an
-// error Status (kTruncated) naming the field, so decoders of untrusted bytes stay safe.
+// ByteReader never reads past its buffer. Its sequential reads (a cursor, for streams of
+// fields) check the bytes left and return an error Status (kTruncated) naming the field; its
+// positional reads (for formats with offset tables: MD2, MD3, glTF, PC2) return false instead,
+// so the format can name the field, offset and file in its own error. Safe on untrusted bytes.
 #pragma once
 
+#include <cassert>
 #include <cstdint>
 #include <cstring>
 #include <string>
@@ -18,6 +22,7 @@ uint32_t crc32(const uint8_t* data, size_t size, uint32_t seed = 0);
 
 class ByteWriter {
  public:
+  void reserve(size_t bytes) { bytes_.reserve(bytes); }
   void u8(uint8_t v) { bytes_.push_back(v); }
   void u16(uint16_t v) { put_le(v, 2); }
   void u32(uint32_t v) { put_le(v, 4); }
@@ -50,6 +55,24 @@ class ByteReader {
   ByteReader(const uint8_t* data, size_t size) : data_(data), size_(size) {}
   explicit ByteReader(const std::vector<uint8_t>& v) : ByteReader(v.data(), v.size()) {}
 
+  size_t size() const { return size_; }
+  const uint8_t* data() const { return data_; }
+
+  // Positional reads (the cursor does not move).
+  // True when [offset, offset + length) lies inside the buffer; no overflow for any inputs.
+  bool contains(uint64_t offset, uint64_t length) const { return offset <= size_ && length <= size_ - offset; }
+  // False (and `out` untouched) when the field does not lie inside the buffer.
+  bool i16_at(uint64_t offset, int16_t& out) const { return read_at(offset, out); }
+  bool i32_at(uint64_t offset, int32_t& out) const { return read_at(offset, out); }
+  bool u32_at(uint64_t offset, uint32_t& out) const { return read_at(offset, out); }
+  bool f32_at(uint64_t offset, float& out) const { return read_at(offset, out); }
+  // Unchecked, for a region already checked with contains() (asserted).
+  int16_t i16_at(uint64_t offset) const { return value_at<int16_t>(offset); }
+  int32_t i32_at(uint64_t offset) const { return value_at<int32_t>(offset); }
+  uint32_t u32_at(uint64_t offset) const { return value_at<uint32_t>(offset); }
+  float f32_at(uint64_t offset) const { return value_at<float>(offset); }
+
+  // Sequential reads from the cursor.
   size_t left() const { return size_ - pos_; }
   size_t position() const { return pos_; }
   const uint8_t* cursor() const { return data_ + pos_; }
@@ -76,6 +99,33 @@ class ByteReader {
 
  private:
   Status get_le(uint64_t& v, int n, const char* what);
+  // Assembled byte by byte, so a big-endian host reads the same values.
+  static uint64_t load_le(const uint8_t* p, int n) {
+    uint64_t v = 0;
+    for (int i = 0; i < n; ++i) v |= uint64_t(p[i]) << (8 * i);
+    return v;
+  }
+  template <class T>
+  T value_at(uint64_t offset) const {
+    static_assert(sizeof(T) == 2 || sizeof(T) == 4);
+    assert(contains(offset, sizeof(T)));
+    T out;
+    if constexpr (sizeof(T) == 2) {
+      const uint16_t bits = uint16_t(load_le(data_ + offset, 2));
+      std::memcpy(&out, &bits, 2);
+    } else {
+      const uint32_t bits = uint32_t(load_le(data_ + offset, 4));
+      std::memcpy(&out, &bits, 4);
+    }
+    return out;
+  }
+  template <class T>
+  bool read_at(uint64_t offset, T& out) const {
+    if (!contains(offset, sizeof(T))) return false;
+    out = value_at<T>(offset);
+    return true;
+  }
+
   const uint8_t* data_;
   size_t size_;
   size_t pos_ = 0;

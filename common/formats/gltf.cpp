@@ -40,9 +40,9 @@ constexpr uint64_t kMaxBakedFloats = uint64_t(1) << 31;  // 8 GiB of positions: 
 
 // Checks the GLB header and walks the chunk table, so that a truncated or inconsistent file
 // gets a precise error before tinygltf sees it. Returns the byte length declared by the header.
-StatusOr<uint32_t> check_glb_layout(const ByteView& bytes, const std::string& path) {
+StatusOr<uint32_t> check_glb_layout(const ByteReader& bytes, const std::string& path) {
   uint32_t magic = 0, version = 0, length = 0;
-  if (!bytes.u32(0, magic) || !bytes.u32(4, version) || !bytes.u32(8, length)) {
+  if (!bytes.u32_at(0, magic) || !bytes.u32_at(4, version) || !bytes.u32_at(8, length)) {
     return make_error(ErrorCode::kTruncated, path + ": file of " + std::to_string(bytes.size()) +
                                                  " bytes is shorter than the 12-byte GLB header");
   }
@@ -57,11 +57,11 @@ StatusOr<uint32_t> check_glb_layout(const ByteView& bytes, const std::string& pa
                           std::to_string(length) + " bytes but the file has " +
                           std::to_string(bytes.size()));
   }
-  const ByteView glb(bytes.data(), length);
+  const ByteReader glb(bytes.data(), length);
   uint64_t offset = kGlbHeaderSize;
   for (int chunk = 0; offset < length; ++chunk) {
     uint32_t chunk_length = 0, chunk_type = 0;
-    if (!glb.u32(offset, chunk_length) || !glb.u32(offset + 4, chunk_type)) {
+    if (!glb.u32_at(offset, chunk_length) || !glb.u32_at(offset + 4, chunk_type)) {
       return make_error(ErrorCode::kTruncated, path + ": chunk " + std::to_string(chunk) +
                                                    " header at offset " + std::to_string(offset) +
                                                    " ends past the declared length");
@@ -94,7 +94,7 @@ bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, in
 StatusOr<tinygltf::Model> load_model(const std::string& path) {
   MOCAST_ASSIGN_OR_RETURN(std::vector<uint8_t> data, read_file_bytes(path));
   if (data.size() > UINT32_MAX) return make_error(ErrorCode::kLimit, path + ": larger than 4 GiB");
-  const ByteView bytes(data.data(), data.size());
+  const ByteReader bytes(data.data(), data.size());
   // A .glb is binary even when too short to show its magic, so a cut file reads as truncated.
   const bool binary = lower_extension(path) == ".glb" ||
                       (data.size() >= 4 && std::memcmp(data.data(), "glTF", 4) == 0);
@@ -169,7 +169,7 @@ StatusOr<AccessorBytes> locate_accessor(const tinygltf::Model& model, int index,
     return make_error(ErrorCode::kInvalid, where + ": its buffer view uses a missing buffer");
   }
   const std::vector<unsigned char>& buffer = model.buffers[size_t(view.buffer)].data;
-  const ByteView buffer_bytes(buffer.data(), buffer.size());
+  const ByteReader buffer_bytes(buffer.data(), buffer.size());
   if (!buffer_bytes.contains(view.byteOffset, view.byteLength)) {
     return make_error(ErrorCode::kTruncated,
                       where + ": buffer view " + std::to_string(accessor.bufferView) +
@@ -183,7 +183,7 @@ StatusOr<AccessorBytes> locate_accessor(const tinygltf::Model& model, int index,
                                                " is smaller than an element");
   }
   // count <= byteLength first, so that the products below cannot overflow.
-  const ByteView view_bytes(buffer.data() + view.byteOffset, view.byteLength);
+  const ByteReader view_bytes(buffer.data() + view.byteOffset, view.byteLength);
   const bool fits = out.count == 0 ||
                     (out.count <= view.byteLength &&
                      view_bytes.contains(accessor.byteOffset,

@@ -36,7 +36,7 @@ Status header_error(ErrorCode code, const std::string& path, Field f, const std:
   return make_error(code, path + ": " + field_at(kFieldNames[f], 4 * uint64_t(f)) + ": " + what);
 }
 
-StatusOr<Header> read_header(const ByteView& bytes, const std::string& path) {
+StatusOr<Header> read_header(const ByteReader& bytes, const std::string& path) {
   if (!bytes.contains(0, kHeaderSize)) {
     return make_error(ErrorCode::kTruncated, path + ": file of " + std::to_string(bytes.size()) +
                                                  " bytes is shorter than the 68-byte MD2 header");
@@ -61,7 +61,7 @@ StatusOr<Header> read_header(const ByteView& bytes, const std::string& path) {
 
 // A section of `count` records of `record_size` bytes at the offset held by `offset_field`
 // must end inside the file.
-Status check_section(const ByteView& bytes, const std::string& path, const Header& h,
+Status check_section(const ByteReader& bytes, const std::string& path, const Header& h,
                      Field offset_field, Field count_field, uint64_t record_size) {
   const uint64_t offset = uint64_t(h.field[offset_field]);
   const uint64_t length = uint64_t(h.field[count_field]) * record_size;
@@ -74,7 +74,7 @@ Status check_section(const ByteView& bytes, const std::string& path, const Heade
                           " bytes)");
 }
 
-Status read_triangles(const ByteView& bytes, const std::string& path, const Header& h,
+Status read_triangles(const ByteReader& bytes, const std::string& path, const Header& h,
                       Animation& anim) {
   const uint64_t base = uint64_t(h.field[kOfsTriangles]);
   const uint32_t count = uint32_t(h.field[kNumTriangles]);
@@ -97,7 +97,7 @@ Status read_triangles(const ByteView& bytes, const std::string& path, const Head
   return {};
 }
 
-void read_frames(const ByteView& bytes, const Header& h, Animation& anim) {
+void read_frames(const ByteReader& bytes, const Header& h, Animation& anim) {
   const uint64_t frame_size = uint64_t(h.field[kFrameSize]);
   for (uint32_t f = 0; f < anim.num_frames; ++f) {
     const uint64_t frame = uint64_t(h.field[kOfsFrames]) + f * frame_size;
@@ -121,7 +121,7 @@ void read_frames(const ByteView& bytes, const Header& h, Animation& anim) {
 StatusOr<Animation> read_md2(const std::string& path, const ReadOptions& options) {
   (void)options;  // MD2 has no reader options
   MOCAST_ASSIGN_OR_RETURN(std::vector<uint8_t> data, read_file_bytes(path));
-  const ByteView bytes(data.data(), data.size());
+  const ByteReader bytes(data.data(), data.size());
   MOCAST_ASSIGN_OR_RETURN(Header h, read_header(bytes, path));
 
   if (h.field[kNumVertices] == 0) {

@@ -51,10 +51,10 @@ Status field_error(ErrorCode code, const std::string& where, const char* field, 
 }
 
 // Reads a non-negative int32 field.
-Status read_count(const ByteView& bytes, const std::string& where, const char* field,
+Status read_count(const ByteReader& bytes, const std::string& where, const char* field,
                   uint64_t offset, uint32_t& out) {
   int32_t value = 0;
-  if (!bytes.i32(offset, value)) {
+  if (!bytes.i32_at(offset, value)) {
     return field_error(ErrorCode::kTruncated, where, field, offset, "past the end of the file");
   }
   if (value < 0) {
@@ -65,13 +65,13 @@ Status read_count(const ByteView& bytes, const std::string& where, const char* f
   return {};
 }
 
-std::string fixed_string(const ByteView& bytes, uint64_t offset, size_t max_length) {
+std::string fixed_string(const ByteReader& bytes, uint64_t offset, size_t max_length) {
   const char* text = reinterpret_cast<const char*>(bytes.data() + offset);
   return std::string(text, strnlen(text, max_length));
 }
 
 // Checks that `count` records of `size` bytes at `offset` (relative to `base`) lie in the file.
-Status check_section(const ByteView& bytes, const std::string& where, const char* offset_field,
+Status check_section(const ByteReader& bytes, const std::string& where, const char* offset_field,
                      uint64_t field_offset, uint64_t base, uint32_t relative, uint64_t count,
                      uint64_t size) {
   const uint64_t start = base + relative;
@@ -83,7 +83,7 @@ Status check_section(const ByteView& bytes, const std::string& where, const char
                          std::to_string(bytes.size()) + " bytes)");
 }
 
-StatusOr<Surface> read_surface_header(const ByteView& bytes, const std::string& path,
+StatusOr<Surface> read_surface_header(const ByteReader& bytes, const std::string& path,
                                       uint32_t index, uint64_t start, uint32_t num_frames) {
   const std::string where = path + " surface " + std::to_string(index);
   if (!bytes.contains(start, kSurfaceHeaderSize)) {
@@ -120,7 +120,7 @@ StatusOr<Surface> read_surface_header(const ByteView& bytes, const std::string& 
   return s;
 }
 
-StatusOr<Md3File> read_structure(const ByteView& bytes, const std::string& path) {
+StatusOr<Md3File> read_structure(const ByteReader& bytes, const std::string& path) {
   if (!bytes.contains(0, kHeaderSize)) {
     return make_error(ErrorCode::kTruncated, path + ": file of " + std::to_string(bytes.size()) +
                                                  " bytes is shorter than the 108-byte MD3 header");
@@ -172,11 +172,11 @@ StatusOr<Md3File> read_structure(const ByteView& bytes, const std::string& path)
 
 StatusOr<Md3File> load(const std::string& path, std::vector<uint8_t>& data) {
   MOCAST_ASSIGN_OR_RETURN(data, read_file_bytes(path));
-  return read_structure(ByteView(data.data(), data.size()), path);
+  return read_structure(ByteReader(data.data(), data.size()), path);
 }
 
 // Appends the triangles of `s` with indices offset by `first_vertex`.
-Status append_triangles(const ByteView& bytes, const std::string& path, uint32_t index,
+Status append_triangles(const ByteReader& bytes, const std::string& path, uint32_t index,
                         const Surface& s, uint32_t first_vertex, std::vector<uint32_t>& out) {
   for (uint64_t i = 0; i < uint64_t(s.num_triangles) * 3; ++i) {
     const uint64_t offset = s.triangles + 4 * i;
@@ -195,7 +195,7 @@ Status append_triangles(const ByteView& bytes, const std::string& path, uint32_t
 
 // Writes the positions of `s` into vertices [first_vertex, first_vertex + s.num_vertices) of
 // every frame of `anim`.
-void copy_positions(const ByteView& bytes, const Surface& s, uint32_t first_vertex,
+void copy_positions(const ByteReader& bytes, const Surface& s, uint32_t first_vertex,
                     Animation& anim) {
   for (uint32_t f = 0; f < anim.num_frames; ++f) {
     const uint64_t frame = s.vertices + uint64_t(f) * s.num_vertices * kVertexSize;
@@ -222,7 +222,7 @@ StatusOr<std::vector<Md3SurfaceInfo>> list_md3_surfaces(const std::string& path)
 StatusOr<Animation> read_md3(const std::string& path, const ReadOptions& options) {
   std::vector<uint8_t> data;
   MOCAST_ASSIGN_OR_RETURN(Md3File file, load(path, data));
-  const ByteView bytes(data.data(), data.size());
+  const ByteReader bytes(data.data(), data.size());
 
   const int requested = options.md3_surface;
   if (requested < -1 || requested >= int64_t(file.surfaces.size())) {

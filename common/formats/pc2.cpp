@@ -34,7 +34,7 @@ StatusOr<Animation> read_pc2(const std::string& path, const ReadOptions& options
     return make_error(ErrorCode::kUsage, "frame rate must be positive and finite");
   }
   MOCAST_ASSIGN_OR_RETURN(std::vector<uint8_t> data, read_file_bytes(path));
-  const ByteView bytes(data.data(), data.size());
+  const ByteReader bytes(data.data(), data.size());
   if (!bytes.contains(0, kHeaderSize)) {
     return make_error(ErrorCode::kTruncated, path + ": file of " + std::to_string(data.size()) +
                                                  " bytes is shorter than the 32-byte PC2 header");
@@ -108,15 +108,16 @@ Status write_pc2(const Animation& anim, const std::string& path, const WriteOpti
   MOCAST_RETURN_IF_ERROR(formats::check_output_file(path, options.overwrite));
   MOCAST_RETURN_IF_ERROR(formats::check_output_file(obj_path, options.overwrite));
 
-  std::vector<uint8_t> bytes(formats::kMagic, formats::kMagic + sizeof(formats::kMagic));
+  ByteWriter bytes;
   bytes.reserve(formats::kHeaderSize + anim.positions.size() * 4);
-  formats::append_le(bytes, formats::kVersion);
-  formats::append_le(bytes, int32_t(anim.num_vertices));
-  formats::append_le(bytes, 0.0f);  // startFrame
-  formats::append_le(bytes, 1.0f);  // sampleRate: one sample per frame
-  formats::append_le(bytes, int32_t(anim.num_frames));
-  for (float value : anim.positions) formats::append_le(bytes, value);
-  MOCAST_RETURN_IF_ERROR(formats::write_file_bytes(path, bytes.data(), bytes.size()));
+  bytes.bytes(reinterpret_cast<const uint8_t*>(formats::kMagic), sizeof(formats::kMagic));
+  bytes.u32(uint32_t(formats::kVersion));
+  bytes.u32(anim.num_vertices);
+  bytes.f32(0.0f);  // startFrame
+  bytes.f32(1.0f);  // sampleRate: one sample per frame
+  bytes.u32(anim.num_frames);
+  for (float value : anim.positions) bytes.f32(value);
+  MOCAST_RETURN_IF_ERROR(formats::write_file_bytes(path, bytes.data().data(), bytes.size()));
   return formats::write_obj_file(obj_path, anim.frame(0), anim.num_vertices, anim.triangles,
                                  anim.name + " connectivity for " +
                                      std::filesystem::path(path).filename().string() +
