@@ -147,9 +147,12 @@ class TokenBucket {
     return tokens_;
   }
   // Empties the bucket: a link that opens (or reopens after a pause) has carried nothing yet.
-  void drain(double now) {
+  void drain(double now) { set_tokens(0, now); }
+  // Sets the balance, at most the burst: a sender's new run starts with a small allowance
+  // rather than what the bucket saved up while idle.
+  void set_tokens(double tokens, double now) {
     refill(now);
-    tokens_ = 0;
+    tokens_ = std::min(tokens, burst_);
   }
 
  private:
@@ -167,9 +170,12 @@ class TokenBucket {
   double last_ = 0;
 };
 
-// Pacing granularity of a capped stream: about 10 ms of data per write (or per paced read),
-// within [1 KiB, 64 KiB], so a capped stream arrives smoothly (the throttling experiments
-// time individual chunks).
-inline double pacing_slice_bytes(double bytes_per_s) { return std::clamp(bytes_per_s * 0.01, 1024.0, 65536.0); }
+// Pacing granularity of a capped stream: one pacing quantum's worth of data per write (or per
+// paced read), within [1 KiB, 64 KiB]. The quantum is 10 ms, so a capped stream arrives smoothly
+// (the throttling experiments time individual chunks); a server with many sessions lengthens it
+// (server/server.h, ServerShared::pacing_quantum_seconds) to bound its wake-ups.
+inline double pacing_slice_bytes(double bytes_per_s, double quantum_s = 0.010) {
+  return std::clamp(bytes_per_s * quantum_s, 1024.0, 65536.0);
+}
 
 }  // namespace mocast

@@ -1,5 +1,6 @@
 #include "server/server.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <ctime>
 #include <iostream>
@@ -27,9 +28,20 @@ void ServerShared::log(const std::string& line) const {
   if (options.log) options.log(line);
 }
 
+std::chrono::steady_clock::duration ServerShared::watchdog_period() const {
+  const auto shortest = std::min({options.handshake_timeout, options.frame_timeout, options.write_timeout,
+                                  options.idle_timeout});
+  return std::clamp<std::chrono::steady_clock::duration>(shortest / 4, 10ms, 1s);
+}
+
+double ServerShared::pacing_quantum_seconds() const {
+  constexpr double kBase = 0.010, kMax = 0.250, kWakeupsPerSecond = 40000;
+  return std::clamp(double(open_sessions.load(std::memory_order_relaxed)) / kWakeupsPerSecond, kBase, kMax);
+}
+
 void ServerShared::session_closed(uint64_t id, const std::string& reason, uint64_t) {
   std::lock_guard lock(mutex);
-  sessions.erase(id);
+  if (sessions.erase(id)) --open_sessions;
   // Kept for tests and stats only: bounded so a long-running server does not grow.
   if (close_reasons.size() >= 1000) close_reasons.erase(close_reasons.begin(), close_reasons.begin() + 500);
   close_reasons.push_back(reason);
@@ -108,6 +120,7 @@ void Server::accept_next() {
       std::lock_guard lock(shared_.mutex);
       active = shared_.sessions.size();
       shared_.sessions[id] = session;
+      ++shared_.open_sessions;
     }
     ++shared_.accepted;
     if (active >= shared_.options.max_sessions) {

@@ -76,6 +76,14 @@ struct ServerShared {
   boost::asio::thread_pool* work = nullptr;
   std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
 
+  // How often each session checks its deadlines: a quarter of the shortest one, within
+  // [10 ms, 1 s] (one wake-up per second per session with the default deadlines).
+  std::chrono::steady_clock::duration watchdog_period() const;
+  // Pacing quantum of capped sessions now (codec/stream_policy.h pacing_slice_bytes): 10 ms,
+  // lengthened when many sessions are open so that all their writes and timer wake-ups
+  // together stay near 40,000 a second (250 ms at 10,000 sessions).
+  double pacing_quantum_seconds() const;
+
   void log(const std::string& line) const;
   void session_closed(uint64_t id, const std::string& reason, uint64_t bytes);
   void add_bytes(uint64_t n) { bytes_written += n; }
@@ -84,6 +92,7 @@ struct ServerShared {
   std::map<uint64_t, std::weak_ptr<Session>> sessions;
   std::vector<std::string> close_reasons;
   std::atomic<uint64_t> accepted{0};
+  std::atomic<size_t> open_sessions{0};  // == sessions.size(), read without the lock
   std::atomic<uint64_t> bytes_written{0};
 };
 

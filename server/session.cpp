@@ -14,7 +14,12 @@ using boost::system::error_code;
 
 namespace {
 
-constexpr auto kWatchdogPeriod = std::chrono::milliseconds(200);
+// A capped session's bucket saves up to half a second of its rate, so a pacing timer that
+// fires late (a loaded machine) is caught up on rather than lost; a run starts with 10 ms
+// worth, written at once, so the first bytes never wait a whole quantum and a short session is
+// not served above its cap.
+constexpr double kBurstSeconds = 0.5;
+constexpr double kStartSeconds = 0.010;
 
 double seconds(Session::Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
@@ -191,6 +196,7 @@ void Session::on_subscribe(const wire::Subscribe& s) {
     });
   }
   run_started_ = Clock::now();
+  start_pacing();
   std::ostringstream line;
   line << "subscribe name=" << item->name() << " k1=" << skip_.k1 << " k2=" << skip_.k2
        << " target_kg=" << run_.limits().target_kg << " budget=" << run_.limits().byte_budget
@@ -217,6 +223,7 @@ void Session::on_continue() {
   run_.continue_run();
   if (was_active) return;
   run_started_ = Clock::now();
+  start_pacing();
   log("continue from chunk " + std::to_string(run_.next_chunk()));
   pump();
 }
@@ -243,14 +250,26 @@ void Session::on_update(const wire::UpdateSettings& u) {
 void Session::set_bandwidth(uint64_t bps) {
   bandwidth_bps_ = bps;
   const double rate = double(bps) / 8.0;
-  size_t slice = bps ? size_t(pacing_slice_bytes(rate)) : 0;
+  bucket_.set_rate(rate, std::clamp(rate * kBurstSeconds, 2048.0, 131072.0), pace_seconds(Clock::now()));
+  paced_ = bps > 0 || shared_.options.server_bandwidth_bps > 0;
+}
+
+void Session::start_pacing() {
+  if (!paced_) return;
+  bucket_.set_tokens(std::max(1024.0, double(bandwidth_bps_) / 8.0 * kStartSeconds), pace_seconds(Clock::now()));
+  first_write_ = true;
+}
+
+size_t Session::slice_bytes() const {
+  if (!paced_) return 0;
+  const double quantum = shared_.pacing_quantum_seconds();
+  size_t slice = bandwidth_bps_ ? size_t(pacing_slice_bytes(double(bandwidth_bps_) / 8.0, quantum)) : 0;
   const double global_rate = double(shared_.options.server_bandwidth_bps) / 8.0;
   if (global_rate > 0) {
-    const size_t global_slice = size_t(pacing_slice_bytes(global_rate));
+    const size_t global_slice = size_t(pacing_slice_bytes(global_rate, quantum));
     slice = slice ? std::min(slice, global_slice) : global_slice;
   }
-  slice_bytes_ = slice;
-  bucket_.set_rate(rate, double(slice ? slice : 1), pace_seconds(Clock::now()));
+  return slice;
 }
 
 void Session::enqueue(const wire::ServerMessage& message) { enqueue_frame(wire::encode_frame(message)); }
@@ -273,10 +292,18 @@ void Session::write_next() {
   const std::string& front = queue_.front();
   size_t n = front.size() - front_offset_;
   const auto now = Clock::now();
-  if (slice_bytes_ > 0) {
-    n = std::min(n, slice_bytes_);
-    const double wait =
+  if (paced_) {
+    n = std::min(n, slice_bytes());
+    double wait =
         std::max(bucket_.wait_for(double(n), pace_seconds(now)), shared_.global_bucket.wait_for(double(n), now));
+    if (wait > 0 && first_write_) {
+      // A run's first write goes at once with the allowance it starts with.
+      const double have = bucket_.unlimited() ? double(n) : std::floor(bucket_.tokens(pace_seconds(now)));
+      if (have >= 1 && shared_.global_bucket.wait_for(have, now) == 0) {
+        n = std::min(n, size_t(have));
+        wait = 0;
+      }
+    }
     if (wait > 0) {
       pacing_ = true;
       pace_timer_.expires_after(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(wait)));
@@ -288,6 +315,7 @@ void Session::write_next() {
     }
     bucket_.take(double(n), pace_seconds(now));
     shared_.global_bucket.take(double(n), now);
+    first_write_ = false;
   }
   writing_ = true;
   writing_bytes_ = n;
@@ -318,8 +346,9 @@ void Session::write_next() {
 void Session::pump() {
   // A throttled session queues about two pacing slices ahead, so Stop and new settings take
   // effect at the next chunk boundary rather than after a long queue drains at the capped rate.
-  const size_t watermark = slice_bytes_ > 0 ? std::min(shared_.options.stream_queue_bytes, 2 * slice_bytes_)
-                                            : shared_.options.stream_queue_bytes;
+  const size_t slice = slice_bytes();
+  const size_t watermark = slice > 0 ? std::min(shared_.options.stream_queue_bytes, 2 * slice)
+                                     : shared_.options.stream_queue_bytes;
   while (run_.active() && kg_after_ && !closing_ && !closed_ && queued_bytes_ < watermark) {
     if (!payload_active_ && !start_next_payload()) break;
     const size_t offset = size_t(part_) * wire::kMaxPartBytes;
@@ -446,7 +475,7 @@ void Session::close(const std::string& reason) {
 }
 
 void Session::arm_watchdog() {
-  watchdog_.expires_after(kWatchdogPeriod);
+  watchdog_.expires_after(shared_.watchdog_period());
   watchdog_.async_wait([self = shared_from_this()](error_code ec) {
     if (ec || self->closed_) return;
     self->on_watchdog();

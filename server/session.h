@@ -52,6 +52,8 @@ class Session : public std::enable_shared_from_this<Session> {
   void enqueue_frame(std::string frame);
   void write_next();
   void set_bandwidth(uint64_t bps);
+  void start_pacing();          // a run starts: the bucket holds its small start allowance
+  size_t slice_bytes() const;   // bytes per paced write now; 0 when not paced
 
   // Streaming.
   void pump();
@@ -92,7 +94,8 @@ class Session : public std::enable_shared_from_this<Session> {
   bool pacing_ = false;
   Clock::time_point write_started_;
   TokenBucket bucket_;
-  size_t slice_bytes_ = 0;  // 0: whole frames (no cap)
+  bool paced_ = false;        // a session cap or a server cap applies
+  bool first_write_ = false;  // the run's first paced write has not gone yet
   uint64_t bytes_written_ = 0;
 
   // Ending state.

@@ -96,10 +96,15 @@ TEST_CASE("stream policy: the token bucket holds the rate whatever the slice siz
   b.drain(0.35);
   CHECK(b.tokens(0.35) == 0);
   CHECK(b.tokens(10.0) == Approx(100));  // never more than the burst
+  b.set_tokens(20, 10.0);  // a new run's small allowance
+  CHECK(b.tokens(10.0) == Approx(20));
+  b.set_tokens(1e6, 10.0);
+  CHECK(b.tokens(10.0) == Approx(100));
   TokenBucket unlimited;
   unlimited.set_rate(0, 1, 0.0);
   CHECK(unlimited.wait_for(1e9, 0.0) == 0);
   CHECK(pacing_slice_bytes(4.49e6 / 8) == Approx(5612.5));
   CHECK(pacing_slice_bytes(10) == 1024);
   CHECK(pacing_slice_bytes(1e9) == 65536);
+  CHECK(pacing_slice_bytes(12500, 0.25) == Approx(3125));  // 100 kbit/s at a 250 ms quantum
 }
