@@ -19,8 +19,8 @@ int spiht_top_plane(const int32_t* coeffs, uint32_t n, int channels) {
   return int(std::bit_width(all)) - 1;
 }
 
-SpihtEncoder::SpihtEncoder(const int32_t* coeffs, uint32_t n, int channels, SpihtCoefficientMode mode) {
-  state_.init(n, channels, mode);
+SpihtEncoder::SpihtEncoder(const int32_t* coeffs, uint32_t n, int channels) {
+  state_.init(n, channels);
   magnitude_.resize(size_t(n) * size_t(channels));
   negative_.assign(n, 0);
   vector_max_.assign(n, 0);
@@ -44,16 +44,15 @@ SpihtEncoder::SpihtEncoder(const int32_t* coeffs, uint32_t n, int channels, Spih
   }
 }
 
-SpihtDecoder::SpihtDecoder(uint32_t n, int channels, SpihtCoefficientMode mode)
-    : own_storage_(storage_bytes(n, channels) / sizeof(uint32_t), 0) {
+SpihtDecoder::SpihtDecoder(uint32_t n, int channels) : own_storage_(storage_bytes(n, channels) / sizeof(uint32_t), 0) {
   value_ = own_storage_.data();
-  state_.init(n, channels, mode, reinterpret_cast<uint8_t*>(value_ + size_t(n) * size_t(channels)));
+  state_.init(n, channels, reinterpret_cast<uint8_t*>(value_ + size_t(n) * size_t(channels)));
 }
 
-SpihtDecoder::SpihtDecoder(uint32_t n, int channels, uint8_t* zeroed, SpihtCoefficientMode mode) {
+SpihtDecoder::SpihtDecoder(uint32_t n, int channels, uint8_t* zeroed) {
   assert(reinterpret_cast<uintptr_t>(zeroed) % alignof(uint32_t) == 0);
   value_ = reinterpret_cast<uint32_t*>(zeroed);
-  state_.init(n, channels, mode, zeroed + size_t(n) * size_t(channels) * sizeof(uint32_t));
+  state_.init(n, channels, zeroed + size_t(n) * size_t(channels) * sizeof(uint32_t));
 }
 
 size_t SpihtDecoder::storage_bytes(uint32_t n, int channels) {

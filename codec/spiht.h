@@ -7,17 +7,9 @@
 // channels sharing every set-significance decision (a set is significant at plane p if any
 // channel of any coefficient in it has |c| >= 2^p).
 //
-// Single coefficients: by default (SpihtCoefficientMode::kSharedVector) a coefficient is tested
-// as a C-vector (significant when any channel is); once it is, each channel is sent on its own
-// (a significance bit then a sign, or a refinement bit, per plane). The per-channel alternative
-// (kPerChannel) tests every channel of a listed coefficient on its own. Both give the same
-// reconstruction after each complete plane. Measured on the quantised synthetic spectrum
-// N(0, (s/(1+i))^2), n = 1000, C = 3, s in {300, 3000, 30000}, coding 4 planes, 8 planes and all
-// planes (test "spiht measurements"): with the arithmetic coder shared-vector costs 0.2-0.9 %
-// fewer bits at every point; with raw bits it is 3-5 % cheaper at low rates (few planes) and
-// within 0.3 % either way at high rates. So shared-vector is the default. The arithmetic coder
-// saves 3-10 % over raw bits on this synthetic data (i.i.d. values: only the variance decay is
-// there to model; most of the rest is signs and refinement bits, which are near 1 bit each).
+// Single coefficients: a coefficient is tested as a C-vector (significant when any channel is);
+// once it is, each channel is sent on its own (a significance bit then a sign, or a refinement
+// bit, per plane), the last channel implied when none of the others became significant.
 //
 // Implementation note: LIP, LIS and LSP are not stored as lists. Each coefficient has a state
 // byte (hidden in a set / in LIP / in LSP / in LSP since this plane, and its LIS entry type) and
@@ -41,11 +33,6 @@ namespace mocast {
 
 // Highest bit plane p such that some |coeff| >= 2^p, or -1 if all zero.
 int spiht_top_plane(const int32_t* coeffs, uint32_t n, int channels);
-
-enum class SpihtCoefficientMode : uint8_t {
-  kSharedVector = 0,  // one significance decision per coefficient vector (default, cheaper)
-  kPerChannel = 1,    // one significance decision per channel of a listed coefficient
-};
 
 // Context numbers passed to Sink::put_bit / Source::get_bit. A range coder for SPIHT needs
 // kSpihtContextCount contexts. Each decision type has its own contexts, split by a band: the tree
@@ -71,16 +58,6 @@ constexpr int kReferenceCopies = 4;
 constexpr int kSpihtContextCount = spiht_context::kCount * spiht_context::kReferenceCopies;
 static_assert(kSpihtContextCount == 632, "the context count is part of the format (codec/FORMAT.md, SPIHT)");
 
-// Raw-bit adapters over BitWriter / BitReader (the context is ignored).
-struct RawBitSink {
-  BitWriter* writer;
-  void put_bit(uint32_t bit, int /*context*/) { writer->put_bit(bit); }
-};
-struct RawBitSource {
-  BitReader* reader;
-  uint32_t get_bit(int /*context*/) { return reader->get_bit(); }
-  bool exhausted() const { return reader->exhausted(); }
-};
 // RangeEncoder / RangeDecoder (common/bitio.h) constructed with kSpihtContextCount contexts are
 // the arithmetic Sink / Source.
 
@@ -103,7 +80,6 @@ constexpr uint8_t kListMask = 12;
 struct State {
   uint32_t n = 0;
   int channels = 0;
-  SpihtCoefficientMode mode = SpihtCoefficientMode::kSharedVector;
   int first_plane = -1;  // the first plane coded: the reference for plane-relative contexts
   uint8_t* state = nullptr;  // n entries
   uint8_t* chan = nullptr;   // n entries
@@ -113,16 +89,15 @@ struct State {
   State(State&&) = default;  // the pointers stay valid: the storage moves with its buffer
   State& operator=(State&&) = default;
 
-  void init(uint32_t count, int num_channels, SpihtCoefficientMode m) {
+  void init(uint32_t count, int num_channels) {
     own_storage.assign(2 * size_t(count), 0);
-    init(count, num_channels, m, own_storage.data());
+    init(count, num_channels, own_storage.data());
   }
   // `zeroed`: 2 * count zero bytes that outlive the state.
-  void init(uint32_t count, int num_channels, SpihtCoefficientMode m, uint8_t* zeroed) {
+  void init(uint32_t count, int num_channels, uint8_t* zeroed) {
     assert(num_channels >= 1 && num_channels <= 4);
     n = count;
     channels = num_channels;
-    mode = m;
     state = zeroed;  // kHidden
     chan = zeroed + count;
     if (n > 0) state[0] = kInLip;
@@ -183,7 +158,6 @@ class PlaneCoder {
  private:
   // A coefficient just taken from the LIP or from a significant set.
   bool test_listed(uint32_t i, int ctx) {
-    if (s_.mode == SpihtCoefficientMode::kPerChannel) return channel_step(i, true);
     const bool sig = io_.coef_sig(i, ctx);
     if (io_.stopped()) return false;
     if (!sig) return true;
@@ -193,11 +167,10 @@ class PlaneCoder {
 
   // Per-channel work on coefficient i at this plane: a refinement bit for significant channels,
   // a significance bit (and sign) for the others. `first` is the step that made the vector
-  // significant: in shared-vector mode the last channel is then implied when all others are 0.
+  // significant: the last channel is then implied when all others are 0.
   bool channel_step(uint32_t i, bool first) {
     using namespace spiht_context;
     int sig_channels = std::popcount(unsigned(s_.chan[i] & 15u));
-    const bool implied_possible = first && s_.mode == SpihtCoefficientMode::kSharedVector;
     bool any_new = false;
     for (int c = 0; c < s_.channels; ++c) {
       if (s_.chan[i] & (1u << c)) {
@@ -207,7 +180,7 @@ class PlaneCoder {
         continue;
       }
       bool bit;
-      if (implied_possible && c == s_.channels - 1 && !any_new) {
+      if (first && c == s_.channels - 1 && !any_new) {
         bit = true;  // the vector is significant and no other channel was
       } else {
         bit = io_.channel_bit(i, c, kChannel + c * 8 + (first ? 0 : 4) + (sig_channels < 3 ? sig_channels : 3) +
@@ -222,7 +195,6 @@ class PlaneCoder {
       any_new = true;
       ++sig_channels;
     }
-    if (any_new && s_.coef(i) == kInLip) s_.set_coef(i, kActiveNew);  // per-channel mode
     return true;
   }
 
@@ -288,8 +260,7 @@ class PlaneCoder {
 // Encodes one block plane by plane. Copies what it needs from the coefficients.
 class SpihtEncoder {
  public:
-  SpihtEncoder(const int32_t* coeffs, uint32_t n, int channels,
-               SpihtCoefficientMode mode = SpihtCoefficientMode::kSharedVector);
+  SpihtEncoder(const int32_t* coeffs, uint32_t n, int channels);
 
   // Emits the sorting and refinement pass of `plane` (0..31). Planes are called in strictly
   // decreasing order; the first call may be with any plane >= the top plane (each leading
@@ -344,13 +315,11 @@ class SpihtEncoder {
 // Decodes one block plane by plane and reconstructs it at any point.
 class SpihtDecoder {
  public:
-  SpihtDecoder(uint32_t n, int channels,
-               SpihtCoefficientMode mode = SpihtCoefficientMode::kSharedVector);
+  SpihtDecoder(uint32_t n, int channels);
   // The same in caller-owned memory: `zeroed` is storage_bytes(n, channels) zero bytes, aligned
   // for uint32_t, that outlive the decoder. Lets the thousands of blocks of a stream share one
   // allocation (ProgressiveDecoder) instead of three each.
-  SpihtDecoder(uint32_t n, int channels, uint8_t* zeroed,
-               SpihtCoefficientMode mode = SpihtCoefficientMode::kSharedVector);
+  SpihtDecoder(uint32_t n, int channels, uint8_t* zeroed);
   // Bytes of decoder state for a block, a multiple of sizeof(uint32_t).
   static size_t storage_bytes(uint32_t n, int channels);
 

@@ -1,10 +1,10 @@
 // SPIHT block coder: lossless round trips, per-plane error bounds, prefix safety for the raw and
-// arithmetic forms, determinism, edge sizes, and the measurements behind the design choices
-// (shared-vector vs per-channel significance, arithmetic coder gain, throughput).
+// arithmetic forms, determinism, edge sizes, and the gain of the arithmetic coder over raw bits.
+// Raw bits (one bit per decision, the context ignored) exist only here: they make every
+// decision visible, so a cut after any decision can be tested.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -19,21 +19,59 @@ namespace {
 
 enum class Form { kRaw, kArith };
 
+// Raw-bit Sink: one bit per decision, most significant bit of each byte first.
+class RawBitWriter {
+ public:
+  void put_bit(uint32_t bit, int /*context*/) {
+    if (count_ % 8 == 0) bytes_.push_back(0);
+    if (bit & 1u) bytes_.back() = uint8_t(bytes_.back() | (0x80u >> (count_ % 8)));
+    ++count_;
+  }
+  uint64_t bit_count() const { return count_; }
+  std::vector<uint8_t> finish() { return std::move(bytes_); }
+
+ private:
+  std::vector<uint8_t> bytes_;
+  uint64_t count_ = 0;
+};
+
+// Raw-bit Source over the first `bit_end` bits of a buffer; past them it returns zeros and
+// reports exhausted().
+class RawBitReader {
+ public:
+  RawBitReader(const uint8_t* data, size_t size_bytes, uint64_t bit_end = UINT64_MAX)
+      : data_(data), end_(std::min<uint64_t>(bit_end, uint64_t(size_bytes) * 8)) {}
+  uint32_t get_bit(int /*context*/) {
+    if (pos_ >= end_) {
+      exhausted_ = true;
+      return 0;
+    }
+    const uint32_t bit = (data_[pos_ >> 3] >> (7 - (pos_ & 7))) & 1u;
+    ++pos_;
+    return bit;
+  }
+  bool exhausted() const { return exhausted_; }
+
+ private:
+  const uint8_t* data_;
+  uint64_t end_;
+  uint64_t pos_ = 0;
+  bool exhausted_ = false;
+};
+
 struct Encoded {
   std::vector<uint8_t> bytes;
   uint64_t decisions = 0;
 };
 
 // Codes planes top..0 of a block in one stream.
-Encoded encode_block(const std::vector<int32_t>& coeffs, int channels, int top, Form form,
-                     SpihtCoefficientMode mode = SpihtCoefficientMode::kSharedVector) {
+Encoded encode_block(const std::vector<int32_t>& coeffs, int channels, int top, Form form) {
   const uint32_t n = uint32_t(coeffs.size() / size_t(channels));
-  SpihtEncoder enc(coeffs.data(), n, channels, mode);
+  SpihtEncoder enc(coeffs.data(), n, channels);
   Encoded out;
   if (form == Form::kRaw) {
-    BitWriter w;
-    RawBitSink sink{&w};
-    for (int p = top; p >= 0; --p) enc.encode_plane(p, sink);
+    RawBitWriter w;
+    for (int p = top; p >= 0; --p) enc.encode_plane(p, w);
     out.decisions = w.bit_count();
     out.bytes = w.finish();
   } else {
@@ -46,13 +84,11 @@ Encoded encode_block(const std::vector<int32_t>& coeffs, int channels, int top, 
 }
 
 // Decodes planes top..0 (stopping when the source runs out); returns the reconstruction.
-std::vector<int32_t> decode_block(const uint8_t* data, size_t size, uint32_t n, int channels, int top,
-                                  Form form, SpihtCoefficientMode mode = SpihtCoefficientMode::kSharedVector,
+std::vector<int32_t> decode_block(const uint8_t* data, size_t size, uint32_t n, int channels, int top, Form form,
                                   uint32_t* significant = nullptr) {
-  SpihtDecoder dec(n, channels, mode);
+  SpihtDecoder dec(n, channels);
   if (form == Form::kRaw) {
-    BitReader r(data, size);
-    RawBitSource src{&r};
+    RawBitReader src(data, size);
     for (int p = top; p >= 0; --p)
       if (!dec.decode_plane(p, src)) break;
   } else {
@@ -117,28 +153,26 @@ TEST_CASE("spiht top plane", "[spiht]") {
   CHECK(spiht_top_plane(v.data(), 4, 1) == 31);
 }
 
-TEST_CASE("spiht lossless round trip, both forms, modes and channel counts", "[spiht]") {
+TEST_CASE("spiht lossless round trip, both forms and channel counts", "[spiht]") {
   for (Form form : {Form::kRaw, Form::kArith}) {
-    for (auto mode : {SpihtCoefficientMode::kSharedVector, SpihtCoefficientMode::kPerChannel}) {
-      for (int channels : {1, 3}) {
-        for (uint32_t n : {1u, 2u, 3u, 4u, 5u, 7u, 8u, 9u, 31u, 100u, 1023u, 2000u}) {
-          for (int kind = 0; kind < 2; ++kind) {
-            const auto v = kind == 0 ? synthetic_spectrum(n, channels, 5000.0, n * 7 + uint32_t(channels))
-                                     : random_block(n, channels, 70000, n + 13u);
-            const int top = spiht_top_plane(v.data(), n, channels);
-            const auto enc = encode_block(v, channels, top, form, mode);
-            uint32_t sig = 0;
-            const auto rec = decode_block(enc.bytes.data(), enc.bytes.size(), n, channels, top, form, mode, &sig);
-            INFO("n=" << n << " C=" << channels << " kind=" << kind << " form=" << int(form));
-            REQUIRE(rec == v);
-            uint32_t nonzero = 0;
-            for (uint32_t i = 0; i < n; ++i) {
-              bool any = false;
-              for (int c = 0; c < channels; ++c) any |= v[size_t(i) * size_t(channels) + size_t(c)] != 0;
-              nonzero += any;
-            }
-            CHECK(sig == nonzero);
+    for (int channels : {1, 3}) {
+      for (uint32_t n : {1u, 2u, 3u, 4u, 5u, 7u, 8u, 9u, 31u, 100u, 1023u, 2000u}) {
+        for (int kind = 0; kind < 2; ++kind) {
+          const auto v = kind == 0 ? synthetic_spectrum(n, channels, 5000.0, n * 7 + uint32_t(channels))
+                                   : random_block(n, channels, 70000, n + 13u);
+          const int top = spiht_top_plane(v.data(), n, channels);
+          const auto enc = encode_block(v, channels, top, form);
+          uint32_t sig = 0;
+          const auto rec = decode_block(enc.bytes.data(), enc.bytes.size(), n, channels, top, form, &sig);
+          INFO("n=" << n << " C=" << channels << " kind=" << kind << " form=" << int(form));
+          REQUIRE(rec == v);
+          uint32_t nonzero = 0;
+          for (uint32_t i = 0; i < n; ++i) {
+            bool any = false;
+            for (int c = 0; c < channels; ++c) any |= v[size_t(i) * size_t(channels) + size_t(c)] != 0;
+            nonzero += any;
           }
+          CHECK(sig == nonzero);
         }
       }
     }
@@ -202,7 +236,7 @@ TEST_CASE("spiht all-zero block", "[spiht]") {
     const auto enc = encode_block(v, 3, 4, form);
     CHECK(enc.decisions == 5 * 3);
     uint32_t sig = 99;
-    CHECK(decode_block(enc.bytes.data(), enc.bytes.size(), 30, 3, 4, form, SpihtCoefficientMode::kSharedVector, &sig) == v);
+    CHECK(decode_block(enc.bytes.data(), enc.bytes.size(), 30, 3, 4, form, &sig) == v);
     CHECK(sig == 0);
     // Nothing coded at all (top plane -1): the decoder reconstructs zeros.
     const auto none = encode_block(v, 3, -1, form);
@@ -221,8 +255,7 @@ TEST_CASE("spiht every prefix decodes to a consistent coarser block", "[spiht]")
     for (size_t len = 0; len <= arith.bytes.size(); ++len) {
       std::vector<uint8_t> prefix(arith.bytes.begin(), arith.bytes.begin() + long(len));  // exact size for ASan
       uint32_t sig = 0;
-      const auto rec = decode_block(prefix.data(), prefix.size(), n, channels, top, Form::kArith,
-                                    SpihtCoefficientMode::kSharedVector, &sig);
+      const auto rec = decode_block(prefix.data(), prefix.size(), n, channels, top, Form::kArith, &sig);
       check_consistent_prefix(v, rec);
       CHECK(sig >= last_sig);
       last_sig = sig;
@@ -233,8 +266,7 @@ TEST_CASE("spiht every prefix decodes to a consistent coarser block", "[spiht]")
     for (uint64_t bits = 0; bits <= raw.decisions; ++bits) {
       std::vector<uint8_t> prefix(raw.bytes.begin(), raw.bytes.begin() + long((bits + 7) / 8));
       SpihtDecoder dec(n, channels);
-      BitReader r(prefix.data(), prefix.size(), 0, bits);
-      RawBitSource src{&r};
+      RawBitReader src(prefix.data(), prefix.size(), bits);
       for (int p = top; p >= 0; --p)
         if (!dec.decode_plane(p, src)) break;
       std::vector<int32_t> rec(v.size());
@@ -249,8 +281,7 @@ TEST_CASE("spiht decoding stops for good after running out", "[spiht]") {
   const auto v = synthetic_spectrum(40, 3, 1000.0, 5);
   const int top = spiht_top_plane(v.data(), 40, 3);
   const auto enc = encode_block(v, 3, top, Form::kRaw);
-  BitReader r(enc.bytes.data(), enc.bytes.size(), 0, enc.decisions / 2);
-  RawBitSource src{&r};
+  RawBitReader src(enc.bytes.data(), enc.bytes.size(), enc.decisions / 2);
   SpihtDecoder dec(40, 3);
   int p = top;
   while (p >= 0 && dec.decode_plane(p, src)) --p;
@@ -270,10 +301,9 @@ TEST_CASE("spiht decoders side by side in one buffer decode like decoders owning
     top = std::max(top, spiht_top_plane(values[b].data(), sizes[b], 3));
   }
   for (size_t b = 0; b < sizes.size(); ++b) encoders.emplace_back(values[b].data(), sizes[b], 3);
-  BitWriter w;
-  RawBitSink sink{&w};
+  RawBitWriter w;
   for (int p = top; p >= 0; --p)
-    for (auto& e : encoders) e.encode_plane(p, sink);
+    for (auto& e : encoders) e.encode_plane(p, w);
   const uint64_t bits = w.bit_count();
   const auto bytes = w.finish();
 
@@ -290,8 +320,7 @@ TEST_CASE("spiht decoders side by side in one buffer decode like decoders owning
       owning.emplace_back(n, 3);
     }
     for (auto* decoders : {&shared, &owning}) {
-      BitReader r(bytes.data(), bytes.size(), 0, available);
-      RawBitSource src{&r};
+      RawBitReader src(bytes.data(), bytes.size(), available);
       for (int p = top; p >= 0; --p)
         for (auto& d : *decoders) d.decode_plane(p, src);
     }
@@ -314,68 +343,27 @@ TEST_CASE("spiht encoding is deterministic", "[spiht]") {
   }
 }
 
-namespace {
-// Bits to code planes top..stop of `blocks` synthetic blocks, per [mode][form].
-struct Measured { uint64_t bits[2][2] = {}; double values = 0; };
-Measured measure(double scale, int planes_below_top, uint32_t n, int blocks) {
-  // One range coder spans all blocks (contexts keep learning, one flush), as a container that
-  // interleaves many blocks in one stream would use it.
-  Measured m;
-  RangeEncoder rc[2] = {RangeEncoder(kSpihtContextCount), RangeEncoder(kSpihtContextCount)};
-  for (int b = 0; b < blocks; ++b) {
-    const auto v = synthetic_spectrum(n, 3, scale, 1000u + uint32_t(b));
-    const int top = spiht_top_plane(v.data(), n, 3);
-    const int stop = planes_below_top < 0 ? 0 : std::max(0, top - planes_below_top);
-    for (int mode = 0; mode < 2; ++mode) {
-      SpihtEncoder enc(v.data(), n, 3, SpihtCoefficientMode(mode));
-      SpihtEncoder enc2(v.data(), n, 3, SpihtCoefficientMode(mode));
-      BitWriter w;
-      RawBitSink sink{&w};
-      for (int p = top; p >= stop; --p) { enc.encode_plane(p, sink); enc2.encode_plane(p, rc[mode]); }
-      m.bits[mode][0] += w.bit_count();
-    }
-  }
-  for (int mode = 0; mode < 2; ++mode) m.bits[mode][1] = rc[mode].finish().size() * 8;
-  m.values = double(blocks) * n * 3;
-  return m;
-}
-}  // namespace
-
-TEST_CASE("spiht measurements: modes, arithmetic gain, throughput", "[spiht][measure]") {
-  // Same planes coded means the same reconstruction in both modes, so bits compare directly.
-  std::printf("spiht bits/value, N(0,(s/(1+i))^2) per channel, n=1000, C=3, 10 blocks in one stream\n");
-  std::printf("  %-8s %-10s %-22s %-22s\n", "s", "planes", "shared raw/arith", "per-channel raw/arith");
-  uint64_t total[2][2] = {};
+TEST_CASE("spiht arithmetic coding costs fewer bits than raw decisions", "[spiht]") {
+  // A decaying spectrum N(0, (s/(1+i))^2) per channel, n = 1000, C = 3, ten blocks through one
+  // range coder (contexts keep learning, one flush, as in a chunk's lane), coded to 4 and 8
+  // planes below the top and to the end: the context models must pay for themselves.
   for (double scale : {300.0, 3000.0, 30000.0}) {
     for (int below : {4, 8, -1}) {
-      const Measured m = measure(scale, below, 1000, 10);
-      std::printf("  %-8.0f %-10s %.4f / %.4f (%4.1f%%)  %.4f / %.4f (%4.1f%%)\n", scale,
-                  below < 0 ? "all" : (below == 4 ? "top..-4" : "top..-8"), m.bits[0][0] / m.values,
-                  m.bits[0][1] / m.values, 100.0 * (1.0 - double(m.bits[0][1]) / double(m.bits[0][0])),
-                  m.bits[1][0] / m.values, m.bits[1][1] / m.values,
-                  100.0 * (1.0 - double(m.bits[1][1]) / double(m.bits[1][0])));
-      for (int a = 0; a < 2; ++a)
-        for (int b = 0; b < 2; ++b) total[a][b] += m.bits[a][b];
+      RangeEncoder rc(kSpihtContextCount);
+      RawBitWriter raw;
+      for (uint32_t b = 0; b < 10; ++b) {
+        const auto v = synthetic_spectrum(1000, 3, scale, 1000u + b);
+        const int top = spiht_top_plane(v.data(), 1000, 3);
+        const int stop = below < 0 ? 0 : std::max(0, top - below);
+        SpihtEncoder for_raw(v.data(), 1000, 3), for_rc(v.data(), 1000, 3);
+        for (int p = top; p >= stop; --p) {
+          for_raw.encode_plane(p, raw);
+          for_rc.encode_plane(p, rc);
+        }
+      }
+      const uint64_t raw_bits = raw.bit_count(), arith_bits = 8 * uint64_t(rc.finish().size());
+      INFO("s " << scale << " planes below top " << below << ": raw " << raw_bits << ", arithmetic " << arith_bits);
+      CHECK(arith_bits < raw_bits);
     }
   }
-  // The default mode must be the cheaper one overall in both forms, and arithmetic coding
-  // must pay for itself.
-  CHECK(total[0][0] <= total[1][0]);
-  CHECK(total[0][1] <= total[1][1]);
-  CHECK(total[0][1] < total[0][0]);
-
-  // Throughput of the arithmetic form (encode + decode), counted in coded decisions.
-  uint64_t decisions = 0;
-  double seconds = 0;
-  for (int b = 0; b < 20; ++b) {
-    const auto v = synthetic_spectrum(2000, 3, 8000.0, 500u + uint32_t(b));
-    const int top = spiht_top_plane(v.data(), 2000, 3);
-    const auto t0 = std::chrono::steady_clock::now();
-    const auto enc = encode_block(v, 3, top, Form::kArith);
-    const auto rec = decode_block(enc.bytes.data(), enc.bytes.size(), 2000, 3, top, Form::kArith);
-    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    decisions += 2 * enc.decisions;
-    REQUIRE(rec == v);
-  }
-  std::printf("  arith encode+decode: %.1f M decisions/s\n", double(decisions) / seconds / 1e6);
 }

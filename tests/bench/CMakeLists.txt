@@ -5,6 +5,9 @@ target_compile_definitions(bench_analysis PRIVATE
   MOCAST_DATA_DIR="${MOCAST_DATA_DIR}"
   MOCAST_TEST_DATA_DIR="${CMAKE_BINARY_DIR}/test-data")
 
+add_executable(bench_spiht bench_spiht.cpp)
+target_link_libraries(bench_spiht PRIVATE mocast_codec mocast_common)
+
 # mocast beside its anchors (issue 11): trajectory PCA, quantised positions + zstd, Draco, glTF
 # morph targets through meshoptimizer. Needs libdraco-dev, liblzma-dev and libmeshoptimizer-dev
 # (scripts/setup.sh installs them); skipped without them so the rest still builds.
