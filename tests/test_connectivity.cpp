@@ -6,16 +6,13 @@
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cstdio>
-#include <cstring>
-#include <fstream>
 #include <random>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "codec/connectivity.h"
+#include "common/io.h"
 
 using namespace mocast;
 
@@ -62,46 +59,6 @@ struct Mesh {
   uint32_t vertices = 0;
   std::vector<uint32_t> triangles;
 };
-
-// Minimal OBJ reader: counts `v` lines, reads `f` lines as triangle fans (1-based, "a/b/c" ok).
-Mesh load_obj(const std::string& path) {
-  Mesh m;
-  std::ifstream in(path);
-  REQUIRE(in.good());
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.size() > 1 && line[0] == 'v' && line[1] == ' ') ++m.vertices;
-    if (line.size() > 1 && line[0] == 'f' && line[1] == ' ') {
-      std::istringstream s(line.substr(2));
-      std::vector<uint32_t> face;
-      std::string tok;
-      while (s >> tok) face.push_back(uint32_t(std::stoul(tok.substr(0, tok.find('/')))) - 1);
-      for (size_t k = 1; k + 1 < face.size(); ++k) m.triangles.insert(m.triangles.end(), {face[0], face[k], face[k + 1]});
-    }
-  }
-  return m;
-}
-
-// MD2: header of 17 int32, triangles of 6 uint16 (3 vertex, 3 texture indices) at ofs_tris.
-bool load_md2(const std::string& path, Mesh* m) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in.good()) return false;
-  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (bytes.size() < 68) return false;
-  auto i32 = [&](size_t off) { int32_t v; std::memcpy(&v, bytes.data() + off, 4); return v; };
-  const int32_t num_xyz = i32(6 * 4), num_tris = i32(8 * 4), ofs_tris = i32(13 * 4);
-  if (num_xyz <= 0 || num_tris <= 0 || size_t(ofs_tris) + size_t(num_tris) * 12 > bytes.size()) return false;
-  m->vertices = uint32_t(num_xyz);
-  for (int32_t t = 0; t < num_tris; ++t) {
-    for (int k = 0; k < 3; ++k) {
-      uint16_t v;
-      std::memcpy(&v, bytes.data() + size_t(ofs_tris) + size_t(t) * 12 + size_t(k) * 2, 2);
-      if (v >= num_xyz) return false;
-      m->triangles.push_back(v);
-    }
-  }
-  return true;
-}
 
 // A w x h grid of quads split into triangles (a disc with one boundary loop).
 Mesh grid(uint32_t w, uint32_t h) {
@@ -250,44 +207,43 @@ TEST_CASE("connectivity: truncated and garbage streams fail cleanly", "[connecti
   CHECK(limited.status().code() == ErrorCode::kLimit);
 }
 
-TEST_CASE("connectivity: shared meshes round trip under 3 bits per triangle", "[connectivity][data]") {
-  struct Case { const char* name; const char* path; double max_bpt; };
-  const Case cases[] = {
-      {"cow", "/pcow/1.obj", 3.0},
-      {"chicken", "/chickenCrossing/1.obj", 3.0},
-      {"dance", "/pdance/1.obj", 3.0},
-      {"horse-gallop", "/horse-gallop/0001.obj", 3.0},
-      {"samba", "/samba/mesh_0000.obj", 3.0},
-  };
-  for (const Case& c : cases) {
-    const Mesh m = load_obj(std::string(MOCAST_TEST_DATA_DIR) + c.path);
-    REQUIRE(!m.triangles.empty());
-    const size_t bytes = round_trip(m.triangles, m.vertices);
-    const double tris = double(m.triangles.size() / 3);
-    const double bpt = 8.0 * double(bytes) / tris;
-    std::printf("connectivity %-13s %6.0f triangles %6u vertices: %6zu bytes, %.3f bits/triangle\n", c.name, tris,
-                m.vertices, bytes, bpt);
-    CHECK(bpt <= c.max_bpt);
-    if (std::string(c.name) == "dance") {
-      const auto t0 = std::chrono::steady_clock::now();
-      const ConnectivityEncoding enc = encode_connectivity(m.triangles, m.vertices);
-      const auto dec = decode_connectivity(enc.bytes.data(), enc.bytes.size(), m.vertices, uint32_t(tris));
-      const double ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      REQUIRE(dec.ok());
-      std::printf("connectivity dance encode+decode: %.1f ms\n", ms);
-    }
-  }
+namespace {
+
+// The first frame's mesh of a shared sequence, read by the project's own readers.
+Mesh shared_mesh(const std::string& path) {
+  const auto anim = read_animation(path);
+  INFO(path << ": " << (anim.ok() ? std::string("ok") : anim.status().to_string()));
+  REQUIRE(anim.ok());
+  REQUIRE(!anim->triangles.empty());
+  return Mesh{anim->num_vertices, anim->triangles};
 }
 
-TEST_CASE("connectivity: MD2 meshes (non-manifold, several parts) round trip", "[connectivity][data]") {
-  for (const char* name : {"/md2/faerie.md2", "/md2/sydney.md2"}) {
-    Mesh m;
-    if (!load_md2(std::string(MOCAST_DATA_DIR) + name, &m)) {
-      WARN("skipping unreadable " << name);
-      continue;
-    }
-    const size_t bytes = round_trip(m.triangles, m.vertices);
-    std::printf("connectivity %-13s %6zu triangles %6u vertices: %6zu bytes, %.3f bits/triangle\n", name,
-                m.triangles.size() / 3, m.vertices, bytes, 8.0 * double(bytes) / double(m.triangles.size() / 3));
-  }
+// Round trip of a shared mesh; prints its rate (the README's connectivity figures) and checks
+// it against a bound.
+void check_shared(const char* name, const std::string& path, double max_bits_per_triangle) {
+  const Mesh m = shared_mesh(path);
+  const size_t bytes = round_trip(m.triangles, m.vertices);
+  const double tris = double(m.triangles.size() / 3);
+  const double bpt = 8.0 * double(bytes) / tris;
+  std::printf("connectivity %-13s %6.0f triangles %6u vertices: %6zu bytes, %.3f bits/triangle\n", name, tris,
+              m.vertices, bytes, bpt);
+  CHECK(bpt <= max_bits_per_triangle);
+}
+
+}  // namespace
+
+TEST_CASE("connectivity: shared meshes round trip under 3 bits per triangle", "[connectivity][data]") {
+  const std::string dir = MOCAST_TEST_DATA_DIR;
+  check_shared("cow", dir + "/pcow/1.obj", 3.0);
+  check_shared("chicken", dir + "/chickenCrossing/1.obj", 3.0);
+  check_shared("dance", dir + "/pdance/1.obj", 3.0);
+  check_shared("horse-gallop", dir + "/horse-gallop/0001.obj", 3.0);
+  check_shared("samba", dir + "/samba/mesh_0000.obj", 3.0);
+}
+
+TEST_CASE("connectivity: MD2 meshes (non-manifold, several parts) round trip under 3 bits per triangle",
+          "[connectivity][data]") {
+  // A missing or unreadable file fails the test: these are part of the shared data.
+  check_shared("faerie.md2", std::string(MOCAST_DATA_DIR) + "/md2/faerie.md2", 3.0);
+  check_shared("sydney.md2", std::string(MOCAST_DATA_DIR) + "/md2/sydney.md2", 3.0);
 }
