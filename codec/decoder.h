@@ -117,9 +117,10 @@ StatusOr<Animation> decode_file(const std::vector<uint8_t>& file, const DecodeLi
 // included: the file's RDTB value combined with the energy of the blocks it does not receive
 // (ProgressiveDecoder::skipped_energy) and the signal energy of META,
 // sqrt(KG^2 + 100^2 * skipped / signal). Assumes the skipped part and the quantisation error
-// are uncorrelated; measured within 2 % of the true KG on cow and the built-in sample at
-// k1/k2 = 2/4 and 4/8 (test "the KG of a frame-skipping session"). Costs one SPIHT decode of
-// the file (no bases). Without active skipping it is the RDTB column itself.
+// are uncorrelated; within 2 % of the decoded KG after every chunk on cow at k1/k2 = 2/4 and
+// 4/8 (tests/test_codec.cpp, "... within 2 % of its decoded error on cow"; the built-in
+// sample's test allows 5 %). Costs one SPIHT decode of the file (no bases). Without active
+// skipping it is the RDTB column itself.
 StatusOr<std::vector<float>> frame_skip_kg_table(const std::vector<uint8_t>& file, const FrameSkip& skip);
 
 }  // namespace mocast

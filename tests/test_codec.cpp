@@ -1,6 +1,6 @@
 // The codec end to end on the built-in sample: round trips with explicit error bounds,
 // embeddedness, the rate-distortion table, basis identity, determinism, truncation and
-// malformed input.
+// malformed input; and the frame-skipping KG on a real sequence (cow).
 #include <catch2/catch.hpp>
 #include <cstring>
 
@@ -12,6 +12,7 @@
 #include "codec/gft.h"
 #include "codec/mesh_graph.h"
 #include "common/bytes.h"
+#include "common/io.h"
 #include "common/metrics.h"
 #include "common/sample.h"
 
@@ -458,4 +459,29 @@ TEST_CASE("the KG of a frame-skipping session is what it decodes to", "[codec][s
   auto unskipped = frame_skip_kg_table(file, FrameSkip{});
   REQUIRE(unskipped.ok());
   for (uint32_t c = 0; c < unskipped->size(); ++c) REQUIRE((*unskipped)[c] == full_table[c].kg_error);
+}
+
+TEST_CASE("the KG a frame-skipping session reports is within 2 % of its decoded error on cow", "[codec][skip][data]") {
+  // The claim README.md, codec/FORMAT.md and decoder.h make for frame_skip_kg_table, on a real
+  // sequence encoded as mocast-server encodes it (every option at its default).
+  auto cow = read_animation(std::string(MOCAST_TEST_DATA_DIR) + "/pcow");
+  INFO(cow.status().to_string());
+  REQUIRE(cow.ok());
+  auto file = encode_animation(*cow, EncodeOptions{});
+  REQUIRE(file.ok());
+  for (const FrameSkip skip : {FrameSkip{2, 4}, FrameSkip{4, 8}}) {
+    auto table = frame_skip_kg_table(*file, skip);
+    REQUIRE(table.ok());
+    for (uint32_t c = 0; c < table->size(); ++c) {
+      DecodeLimits limits;
+      limits.max_chunks = c + 1;
+      limits.options.skip = skip;
+      auto decoded = decode_file(*file, limits);
+      REQUIRE(decoded.ok());
+      const double truth = kg_error(*cow, *decoded);
+      INFO("k1 " << skip.k1 << " k2 " << skip.k2 << " chunk " << c << ": table " << (*table)[c] << ", decoded "
+                 << truth);
+      CHECK((*table)[c] == Approx(truth).epsilon(0.02));
+    }
+  }
 }
