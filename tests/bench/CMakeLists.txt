@@ -8,6 +8,9 @@ target_compile_definitions(bench_analysis PRIVATE
 add_executable(bench_spiht bench_spiht.cpp)
 target_link_libraries(bench_spiht PRIVATE mocast_codec mocast_common)
 
+add_executable(bench_decode bench_decode.cpp)
+target_link_libraries(bench_decode PRIVATE mocast_decoder mocast_common)
+
 # mocast beside its anchors (issue 11): trajectory PCA, quantised positions + zstd, Draco, glTF
 # morph targets through meshoptimizer. Needs libdraco-dev, liblzma-dev and libmeshoptimizer-dev
 # (scripts/setup.sh installs them); skipped without them so the rest still builds.
