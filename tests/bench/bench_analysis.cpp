@@ -1,13 +1,14 @@
 // bench_analysis: per-stage times of the motion-aware analysis on the real sequences.
 //
-//   bench_analysis [--clusters K] [--segments S] [--threads T] [--repeat R] [--data DIR]
-//                  [--shared DIR] [paths...]
+//   bench_analysis [--clusters K] [--segments S] [--max-segment n] [--threads T] [--repeat R]
+//                  [--data DIR] [--shared DIR] [paths...]
 //
 // Without paths it runs the unpacked OBJ sequences under DIR (default: the build tree's
 // test-data, unpacked by ctest's fixture) and the MD2/MD3/glTF files of the shared data.
 // Prints one row per input: sizes, the best-of-R wall time of each stage, the CPU time of the
 // whole analysis summed over threads (robust when other jobs share the cores: with --threads 1
-// it is the analysis' own cost), K and segment counts.
+// it is the analysis' own cost), K and segment counts. --max-segment is the segment bound
+// (AnalysisOptions::max_segment_size, default the codec's; 0 = none).
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -23,8 +24,8 @@ namespace {
 
 int usage() {
   std::fprintf(stderr,
-               "usage: bench_analysis [--clusters K] [--segments S] [--threads T] [--repeat R]\n"
-               "                      [--data DIR] [--shared DIR] [paths...]\n");
+               "usage: bench_analysis [--clusters K] [--segments S] [--max-segment n] [--threads T]\n"
+               "                      [--repeat R] [--data DIR] [--shared DIR] [paths...]\n");
   return 1;
 }
 
@@ -44,6 +45,8 @@ int main(int argc, char** argv) {
       options.clusters = std::atoi(v);
     else if (arg == "--segments" && (v = value()))
       options.segments = std::atoi(v);
+    else if (arg == "--max-segment" && (v = value()))
+      options.max_segment_size = uint32_t(std::strtoul(v, nullptr, 10));
     else if (arg == "--threads" && (v = value()))
       options.threads = std::atoi(v);
     else if (arg == "--repeat" && (v = value()))
