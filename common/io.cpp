@@ -92,10 +92,15 @@ Status write_animation(const Animation& anim, const std::string& path,
                        const WriteOptions& options) {
   const AnimationFormat format = format_by_extension(formats::lower_extension(path));
   if (format == AnimationFormat::kPc2) return write_pc2(anim, path, options);
+  if (format == AnimationFormat::kGltf) return write_gltf(anim, path, options);
+  const std::string ext = formats::lower_extension(path);
+  if (ext == ".mdd") return write_mdd(anim, path, options);
+  if (ext == ".usda") return write_usda(anim, path, options);
   if (format != AnimationFormat::kUnknown && format != AnimationFormat::kObjSequence) {
-    // A folder called "out.glb" would be a surprise: say that the format is not writable.
-    return make_error(ErrorCode::kUnsupported, path + ": cannot write " + format_name(format) +
-                                                   " (writable: a folder of OBJ frames or .pc2)");
+    // A folder called "out.md2" would be a surprise: say that the format is not writable.
+    return make_error(ErrorCode::kUnsupported,
+                      path + ": cannot write " + format_name(format) +
+                          " (writable: a folder of OBJ frames, .pc2, .glb, .gltf, .mdd, .usda)");
   }
   return write_obj_sequence(anim, path, options);
 }

@@ -50,15 +50,26 @@ struct WriteOptions {
 };
 
 // Output format follows the path: "*.pc2" writes a point cache plus "<stem>.obj" for
-// connectivity beside it; anything else is a folder of OBJ frames "frame_0001.obj"...
-// A path ending in the extension of a format without a writer (.md2, .md3, .gltf, .glb,
-// .mocast) is kUnsupported rather than a folder of that name.
+// connectivity beside it; "*.glb" / "*.gltf" a glTF with one morph target per frame and a
+// weights animation; "*.mdd" an MDD point cache; "*.usda" a USD layer with points
+// timeSamples; anything else is a folder of OBJ frames "frame_0001.obj"...
+// A path ending in the extension of a format without a writer (.md2, .md3, .mocast) is
+// kUnsupported rather than a folder of that name.
 Status write_animation(const Animation& anim, const std::string& path,
                        const WriteOptions& options = {});
 
 Status write_obj_sequence(const Animation& anim, const std::string& folder,
                           const WriteOptions& options = {});
 Status write_pc2(const Animation& anim, const std::string& path, const WriteOptions& options = {});
+// glTF 2.0 as three.js's MDDLoader lays a cache out: POSITION = frame 0, target k = frame k
+// minus frame 0 (float32, so frame k reads back as base + delta within float rounding), a
+// LINEAR weights animation keyed at k / frame_rate one-hot on target k, uint32 indices. ".glb"
+// writes binary, ".gltf" JSON with the buffer embedded. kLimit beyond a GLB's 4 GiB.
+Status write_gltf(const Animation& anim, const std::string& path, const WriteOptions& options = {});
+// MDD (common/formats/mdd.h): big-endian frame times and positions, no connectivity.
+Status write_mdd(const Animation& anim, const std::string& path, const WriteOptions& options = {});
+// USDA (common/formats/usda.h): one Mesh prim, points.timeSamples one per frame.
+Status write_usda(const Animation& anim, const std::string& path, const WriteOptions& options = {});
 
 // The whole content of a file. kIo naming the path when it is missing, a folder, or cannot be
 // read.

@@ -58,3 +58,8 @@ if(TARGET mocast-server AND TARGET mocast-fetch AND TARGET mocast-load-bench)
   set_tests_properties(shaped_link_tbf PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE
     FIXTURES_REQUIRED shared_data)
 endif()
+
+# The exporters' CLI round trip runs the mocast program.
+if(TARGET test_export)
+  add_dependencies(test_export mocast)
+endif()

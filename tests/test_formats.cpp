@@ -682,7 +682,7 @@ TEST_CASE("formats: OBJ write then read is exact, and the writer refuses to over
   REQUIRE(replaced.ok());
   CHECK(replaced->num_frames == 2);  // the stale frame_0003.obj was removed
 
-  CHECK(code_name(write_animation(anim, dir + "/x.glb")) == "unsupported");
+  CHECK(code_name(write_animation(anim, dir + "/x.md2")) == "unsupported");
   Animation broken = anim;
   broken.triangles.push_back(99);
   CHECK(code_name(write_animation(broken, dir + "/broken")) == "invalid");

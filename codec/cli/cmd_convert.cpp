@@ -1,6 +1,8 @@
-// mocast convert <input> <output>: reads any input format and writes an OBJ frame folder or a
-// .pc2 point cache (plus its connectivity .obj), following common/io.h write_animation().
+// mocast convert <input> <output>: reads any input format and writes an OBJ frame folder, a
+// .pc2 point cache (plus its connectivity .obj), a glTF/GLB, an MDD or a USDA, following
+// common/io.h write_animation().
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "codec/cli/commands.h"
@@ -20,7 +22,14 @@ struct ConvertOptions {
 };
 
 const char* output_format_name(const std::string& output) {
-  return detect_format(output) == AnimationFormat::kPc2 ? "pc2" : "obj-sequence";
+  const std::string ext = std::filesystem::path(output).extension().string();
+  if (ext == ".mdd" || ext == ".MDD") return "mdd";
+  if (ext == ".usda" || ext == ".USDA") return "usda";
+  switch (detect_format(output)) {
+    case AnimationFormat::kPc2: return "pc2";
+    case AnimationFormat::kGltf: return "gltf";
+    default: return "obj-sequence";
+  }
 }
 
 int run_convert(ConvertOptions opts) {
@@ -61,12 +70,12 @@ int run_convert(ConvertOptions opts) {
 void add_convert_command(CLI::App& parent, CommandRunner& run) {
   auto opts = std::make_shared<ConvertOptions>();
   CLI::App* sub = parent.add_subcommand(
-      "convert", "Convert an animation to a folder of OBJ frames or a .pc2 point cache");
+      "convert", "Convert an animation to OBJ frames, .pc2, .glb/.gltf, .mdd or .usda");
   sub->add_option("input", opts->input,
                   "Input: OBJ folder/pattern, .md2, .md3, .gltf/.glb, .pc2, .mocast, or sample:")
       ->required();
   sub->add_option("output", opts->output,
-                  "Output: a .pc2 file (plus <stem>.obj beside it) or a folder of OBJ frames")
+                  "Output: .pc2 (plus <stem>.obj beside it), .glb/.gltf (morph targets), .mdd, .usda, or a folder of OBJ frames")
       ->required();
   add_read_options(sub, opts->read);
   sub->add_flag("--force", opts->force, "Replace an existing output");

@@ -64,9 +64,9 @@ int run_decode(const DecodeCliOptions& opts) {
 
 void add_decode_command(CLI::App& parent, CommandRunner& run) {
   auto opts = std::make_shared<DecodeCliOptions>();
-  CLI::App* sub = parent.add_subcommand("decode", "Decode a .mocast stream (or a prefix) to OBJ frames or a .pc2");
+  CLI::App* sub = parent.add_subcommand("decode", "Decode a .mocast stream (or a prefix) to OBJ frames, .pc2, .glb/.gltf, .mdd or .usda");
   sub->add_option("input", opts->input, "Encoded .mocast file")->required();
-  sub->add_option("-o,--output", opts->output, "Output: a folder of OBJ frames, or a .pc2 file")->required();
+  sub->add_option("-o,--output", opts->output, "Output: a folder of OBJ frames, .pc2, .glb/.gltf, .mdd or .usda")->required();
   auto* chunks = sub->add_option("--chunks", opts->chunks, "Refinement chunks to use after the base (default all)")
                      ->check(CLI::NonNegativeNumber);
   sub->add_option("--bytes", opts->bytes, "Use only this many bytes of the file (a truncated transfer)")->excludes(chunks);

@@ -12,6 +12,7 @@
 #include <cstring>
 #include <exception>
 #include <filesystem>
+#include <sstream>
 
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wshadow"
@@ -497,3 +498,148 @@ StatusOr<Animation> read_gltf(const std::string& path, const ReadOptions& option
 }
 
 }  // namespace mocast::formats
+
+// ---------------------------------------------------------------------------------------------
+// Writing
+// ---------------------------------------------------------------------------------------------
+
+namespace mocast {
+
+namespace {
+
+// Appends `bytes` to buffer 0 as a new buffer view (4-byte aligned, as accessors of floats and
+// uint32 need) and returns the view's index.
+int add_buffer_view(tinygltf::Model& model, const void* bytes, size_t size, int target) {
+  std::vector<unsigned char>& data = model.buffers[0].data;
+  data.resize((data.size() + 3) & ~size_t(3), 0);
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = data.size();
+  view.byteLength = size;
+  view.target = target;
+  const auto* p = static_cast<const unsigned char*>(bytes);
+  data.insert(data.end(), p, p + size);
+  model.bufferViews.push_back(view);
+  return int(model.bufferViews.size()) - 1;
+}
+
+int add_accessor(tinygltf::Model& model, int view, int component_type, size_t count, int type,
+                 std::vector<double> min = {}, std::vector<double> max = {}) {
+  tinygltf::Accessor accessor;
+  accessor.bufferView = view;
+  accessor.componentType = component_type;
+  accessor.count = count;
+  accessor.type = type;
+  accessor.minValues = std::move(min);
+  accessor.maxValues = std::move(max);
+  model.accessors.push_back(accessor);
+  return int(model.accessors.size()) - 1;
+}
+
+// A VEC3 float accessor over `values` (3 per vertex) with the min/max the spec requires of
+// POSITION accessors (also of morph target POSITION displacements).
+int add_vec3_accessor(tinygltf::Model& model, const std::vector<float>& values) {
+  std::vector<double> lo(3, 0.0), hi(3, 0.0);
+  for (size_t i = 0; i < values.size(); ++i) {
+    const int axis = int(i % 3);
+    if (i < 3 || values[i] < lo[axis]) lo[axis] = values[i];
+    if (i < 3 || values[i] > hi[axis]) hi[axis] = values[i];
+  }
+  const int view = add_buffer_view(model, values.data(), values.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER);
+  return add_accessor(model, view, TINYGLTF_COMPONENT_TYPE_FLOAT, values.size() / 3, TINYGLTF_TYPE_VEC3,
+                      std::move(lo), std::move(hi));
+}
+
+}  // namespace
+
+Status write_gltf(const Animation& anim, const std::string& path, const WriteOptions& options) {
+  MOCAST_RETURN_IF_ERROR(validate_status(anim).with_context("cannot write " + path));
+  if (!(anim.frame_rate > 0) || !std::isfinite(anim.frame_rate)) {
+    return make_error(ErrorCode::kInvalid, path + ": the frame rate must be positive to time the weights");
+  }
+  const uint64_t n = anim.num_vertices, f = anim.num_frames;
+  // Positions (frame 0 plus F - 1 targets; the frame-0 target is all zeros), indices, the F x F
+  // weights and the times: all must fit a GLB's 32-bit lengths.
+  const uint64_t payload = f * n * 12 + anim.triangles.size() * 4 + f * f * 4 + f * 4 + n * 12;
+  if (payload >= (uint64_t(1) << 32) - (uint64_t(1) << 24)) {
+    return make_error(ErrorCode::kLimit, path + ": " + std::to_string(f) + " frames of " +
+                                             std::to_string(n) + " vertices exceed a GLB's 4 GiB");
+  }
+  MOCAST_RETURN_IF_ERROR(formats::check_output_file(path, options.overwrite));
+  const bool binary = formats::lower_extension(path) == ".glb";
+
+  tinygltf::Model model;
+  model.asset.version = "2.0";
+  model.asset.generator = "mocast";
+  model.buffers.resize(1);
+
+  tinygltf::Primitive primitive;
+  primitive.mode = TINYGLTF_MODE_TRIANGLES;
+  const std::vector<float> base(anim.frame(0), anim.frame(0) + n * 3);
+  primitive.attributes["POSITION"] = add_vec3_accessor(model, base);
+  const int index_view = add_buffer_view(model, anim.triangles.data(), anim.triangles.size() * 4,
+                                         TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+  primitive.indices = add_accessor(model, index_view, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT,
+                                   anim.triangles.size(), TINYGLTF_TYPE_SCALAR);
+  // One target per frame, as three.js's MDDLoader builds them: frame k is the base plus target
+  // k at weight 1, every other weight 0. glTF targets are displacements from the base.
+  std::vector<float> delta(n * 3);
+  for (uint32_t k = 0; k < f; ++k) {
+    const float* p = anim.frame(k);
+    for (size_t i = 0; i < n * 3; ++i) delta[i] = p[i] - base[i];
+    primitive.targets.push_back({{"POSITION", add_vec3_accessor(model, delta)}});
+  }
+  tinygltf::Mesh mesh;
+  mesh.name = anim.name;
+  mesh.weights.assign(f, 0.0);
+  mesh.weights[0] = 1.0;
+  mesh.primitives.push_back(std::move(primitive));
+  model.meshes.push_back(std::move(mesh));
+
+  tinygltf::Node node;
+  node.name = anim.name;
+  node.mesh = 0;
+  model.nodes.push_back(node);
+  tinygltf::Scene scene;
+  scene.nodes = {0};
+  model.scenes.push_back(scene);
+  model.defaultScene = 0;
+
+  // The weights track: key k at k / rate is one-hot on target k; LINEAR blends neighbouring
+  // frames in between (MDDLoader's NumberKeyframeTrack does the same).
+  std::vector<float> times(f), weights(f * f, 0.0f);
+  for (uint32_t k = 0; k < f; ++k) {
+    times[k] = float(double(k) / double(anim.frame_rate));
+    weights[size_t(k) * f + k] = 1.0f;
+  }
+  const int time_view = add_buffer_view(model, times.data(), times.size() * 4, 0);
+  const int time_accessor = add_accessor(model, time_view, TINYGLTF_COMPONENT_TYPE_FLOAT, f, TINYGLTF_TYPE_SCALAR,
+                                         {double(times.front())}, {double(times.back())});
+  const int weight_view = add_buffer_view(model, weights.data(), weights.size() * 4, 0);
+  const int weight_accessor =
+      add_accessor(model, weight_view, TINYGLTF_COMPONENT_TYPE_FLOAT, weights.size(), TINYGLTF_TYPE_SCALAR);
+  tinygltf::AnimationSampler sampler;
+  sampler.input = time_accessor;
+  sampler.output = weight_accessor;
+  sampler.interpolation = "LINEAR";
+  tinygltf::AnimationChannel channel;
+  channel.sampler = 0;
+  channel.target_node = 0;
+  channel.target_path = "weights";
+  tinygltf::Animation animation;
+  animation.name = anim.name.empty() ? "animation" : anim.name;
+  animation.samplers.push_back(sampler);
+  animation.channels.push_back(channel);
+  model.animations.push_back(std::move(animation));
+  model.buffers[0].data.resize((model.buffers[0].data.size() + 3) & ~size_t(3), 0);
+
+  std::ostringstream out;
+  tinygltf::TinyGLTF writer;
+  if (!writer.WriteGltfSceneToStream(&model, out, /*prettyPrint=*/!binary, /*writeBinary=*/binary)) {
+    return make_error(ErrorCode::kIo, path + ": tinygltf could not serialise the model");
+  }
+  const std::string bytes = out.str();
+  return formats::write_file_bytes(path, bytes.data(), bytes.size());
+}
+
+}  // namespace mocast
