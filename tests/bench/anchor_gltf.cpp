@@ -2,7 +2,6 @@
 #include "tests/bench/anchor_gltf.h"
 
 #include <meshoptimizer.h>
-#include <zstd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -11,6 +10,7 @@
 #include <vector>
 
 #include "common/metrics.h"
+#include "common/zstd.h"
 
 namespace mocast::bench {
 
@@ -255,13 +255,7 @@ GltfPoint run_gltf_anchor(const Animation& anim, int bits, bool deltas) {
   u32(0x004E4942);  // "BIN\0"
   glb.insert(glb.end(), pack.bin.begin(), pack.bin.end());
   p.glb_bytes = glb.size();
-  std::vector<uint8_t> z(ZSTD_compressBound(glb.size()));
-  const size_t zn = ZSTD_compress(z.data(), z.size(), glb.data(), glb.size(), kZstdLevel);
-  if (ZSTD_isError(zn)) {
-    p.error = std::string("zstd: ") + ZSTD_getErrorName(zn);
-    return p;
-  }
-  p.bytes = zn;
+  p.bytes = zstd_compress(glb.data(), glb.size(), kZstdLevel).size();
   p.bpvf = bits_per_vertex_frame(p.bytes, N, F);
 
   // What a renderer shows at frame f: (base + target_f) * unit + offset, in float.
