@@ -31,8 +31,8 @@ void apply_prediction(Matrix& to, const Matrix& from, uint32_t r, uint32_t h, ui
 // Adds (sign = +1) or subtracts (sign = -1) the update of the even ranks (multiples of 2h) at
 // spacing h from the detail coefficients beside them: a quarter of each neighbour's, or half of
 // the one neighbour at the ends. The update makes the coarse ranks a low-pass of the frames
-// instead of a subsample, which is what cuts the rate (cow 3.04 -> 2.50 bpvf, dance 1.02 ->
-// 0.79 at KG 0.5 %, both against the prediction-only transform).
+// instead of a subsample, which is what cuts the rate (README, "What the codec does beyond the
+// paper", has the figures against the prediction-only transform).
 template <class Matrix>
 void apply_update(Matrix& m, uint32_t h, uint32_t count, typename Matrix::Scalar sign) {
   using Scalar = typename Matrix::Scalar;
