@@ -21,6 +21,7 @@
 #include "client/viewer/viewer_app.h"
 #include "codec/decoder.h"
 #include "codec/encoder.h"
+#include "common/io.h"
 #include "common/sample.h"
 
 #ifdef MOCAST_HAVE_SERVER
@@ -445,6 +446,63 @@ TEST_CASE("camera: framing, orbit and zoom") {
   const glm::vec4 clip = cam.projection(1.5) * cam.view() * glm::vec4(cam.target(), 1);
   CHECK(clip.x / clip.w == Approx(0).margin(1e-5));
   CHECK(clip.y / clip.w == Approx(0).margin(1e-5));
+}
+
+TEST_CASE("camera: the up axis comes from the data, so standard sequences stand upright", "[data]") {
+  // Y-up: the OBJ sequences (first frame: cow stands on its legs there, its later frames tumble),
+  // the glTF files and the built-in sample; Z-up: Quake's MD2 and MD3 models, except the MD3
+  // torso, which is not mirror-symmetric in its first frame and falls back to Y.
+  struct Case {
+    std::string path;
+    int up;
+  };
+  const std::string obj = MOCAST_TEST_DATA_DIR, shared = MOCAST_DATA_DIR;
+  const Case cases[] = {
+      {obj + "/pcow/1.obj", 1},
+      {obj + "/chickenCrossing/1.obj", 1},
+      {obj + "/pdance/1.obj", 1},
+      {obj + "/horse-gallop/0001.obj", 1},
+      {obj + "/samba/mesh_0000.obj", 1},
+      {shared + "/gltf-morph/Horse.glb", 1},
+      {shared + "/gltf-morph/Flamingo.glb", 1},
+      {shared + "/gltf-morph/Parrot.glb", 1},
+      {shared + "/md2/faerie.md2", 2},
+      {shared + "/md2/sydney.md2", 2},
+      {shared + "/md3/sergei_upper.md3", 1},  // the torso alone, posed: no mirror plane, the convention
+      {shared + "/md3/sergei_lower.md3", 2},
+      {shared + "/md3/sergei_head.md3", 2},
+  };
+  for (const Case& c : cases) {
+    const StatusOr<Animation> anim = read_animation(c.path);
+    INFO(c.path << ": " << (anim.ok() ? std::string("read") : anim.status().to_string()));
+    REQUIRE(anim.ok());
+    CHECK(up_axis_of_mesh(anim->frame(0), anim->num_vertices) == c.up);
+  }
+  const Animation sample = make_sample_animation();
+  CHECK(up_axis_of_mesh(sample.frame(0), sample.num_vertices) == 1);
+  CHECK(up_axis_of_mesh(nullptr, 0) == 1);
+}
+
+TEST_CASE("camera: the chosen up axis points up on screen") {
+  BoundingBox box;
+  box.min = {-1, -1, -1};
+  box.max = {1, 1, 1};
+  for (int up = 0; up < 3; ++up) {
+    OrbitCamera cam;
+    cam.up_axis = up;
+    cam.frame_box(box);
+    glm::vec3 axis(0.0f);
+    axis[up] = 0.5f;
+    const glm::mat4 m = cam.projection(1.0) * cam.view();
+    const glm::vec4 centre = m * glm::vec4(cam.target(), 1), above = m * glm::vec4(cam.target() + axis, 1);
+    INFO("up axis " << up);
+    // Straight up on screen: higher, and not sideways.
+    CHECK(above.y / above.w > centre.y / centre.w + 0.1f);
+    CHECK(above.x / above.w == Approx(centre.x / centre.w).margin(1e-4));
+    // The eye stays above the horizon of that axis (the default pitch), at the framing distance.
+    CHECK(cam.eye()[up] > cam.target()[up]);
+    CHECK(glm::length(cam.eye() - cam.target()) == Approx(cam.distance));
+  }
 }
 
 TEST_CASE("network source: an unreachable server is a clear kIo error") {

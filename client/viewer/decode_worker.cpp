@@ -4,6 +4,8 @@
 #include <cstring>
 #include <limits>
 
+#include "client/viewer/camera.h"
+
 namespace mocast::viewer {
 
 void compute_normals(const float* p, uint32_t num_vertices, const std::vector<uint32_t>& triangles, float* n) {
@@ -166,6 +168,7 @@ void DecodeWorker::publish(float kg_reported) {
     snap->box = last_->box;
     snap->frame_extent = last_->frame_extent;
     snap->frame_centers = last_->frame_centers;
+    snap->up_axis = last_->up_axis;
   } else {
     snap->triangles = std::make_shared<const std::vector<uint32_t>>(anim_.triangles);
     snap->box = bounding_box(anim_);
@@ -182,6 +185,7 @@ void DecodeWorker::publish(float kg_reported) {
       snap->frame_extent = std::max(snap->frame_extent, double(glm::length(hi - lo)));
     }
     snap->frame_centers = std::move(centers);
+    if (anim_.num_frames > 0) snap->up_axis = up_axis_of_mesh(anim_.frame(0), anim_.num_vertices);
     auto info = std::make_shared<LayoutInfo>();
     const StreamLayout& layout = decoder_.layout();
     info->cluster_of_frame = layout.cluster_of_frame;

@@ -60,6 +60,7 @@ struct Snapshot {
   BoundingBox box;
   double frame_extent = 0;
   std::shared_ptr<const std::vector<glm::vec3>> frame_centers;
+  int up_axis = 1;  // the axis the mesh stands along in the first frame (up_axis_of_mesh)
   DecoderTimes times;
 };
 

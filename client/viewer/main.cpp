@@ -66,6 +66,10 @@ int main(int argc, char** argv) {
   cli.add_flag("--no-panel", no_panel, "Hide the panel (image comparisons)");
   bool no_follow = false;
   cli.add_flag("--no-follow", no_follow, "Keep the camera still instead of following the mesh's centre");
+  std::string up = "auto";
+  cli.add_option("--up", up, "The axis drawn upwards: x, y, z, or auto (y unless the mesh's left-right axis is y)")
+      ->check(CLI::IsMember({"auto", "x", "y", "z"}))
+      ->capture_default_str();
   cli.add_option("--threads", threads, "Decoder threads for the basis rebuild (0 = all cores)");
   cli.set_version_flag("--version", std::string("mocast-view ") + MOCAST_VERSION);
   try {
@@ -84,6 +88,7 @@ int main(int argc, char** argv) {
   }
   window.panel = !no_panel;
   window.follow = !no_follow;
+  window.up = up == "x" ? 0 : up == "y" ? 1 : up == "z" ? 2 : -1;
 
   SourceSettings settings;
   settings.target_kg = target_kg;

@@ -168,6 +168,7 @@ Status ViewerWindow::run(ViewerApp& app, const RunOptions& run) {
     if (app.take_new_framing(&box, follow_)) {
       framed_box_ = box;
       have_box_ = true;
+      camera_.up_axis = options_.up >= 0 ? options_.up : app.snapshot()->up_axis;
       camera_.frame_box(box);
       const BoundingBox& all = app.snapshot()->box;
       framed_center_ = glm::vec3(float(all.min[0] + all.max[0]) * 0.5f, float(all.min[1] + all.max[1]) * 0.5f,

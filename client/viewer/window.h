@@ -23,6 +23,7 @@ struct WindowOptions {
   std::string title = "mocast-view";
   bool panel = true;
   bool follow = true;  // the camera follows the mesh's centre frame by frame (F toggles)
+  int up = -1;         // the world axis drawn upwards (0 x, 1 y, 2 z); -1: from the data
 };
 
 struct RunOptions {
