@@ -31,6 +31,17 @@ http {
   uwsgi_temp_path $work/tmp/uwsgi;
   scgi_temp_path $work/tmp/scgi;
   default_type application/octet-stream;
+  # The web viewer's page: browsers run module scripts and stream-compile WebAssembly only
+  # with these types.
+  types {
+    text/html html;
+    text/css css;
+    text/javascript js mjs;
+    application/wasm wasm;
+    application/json json;
+    image/png png;
+    model/gltf-binary glb;
+  }
   sendfile on;
   keepalive_requests 100000;
   keepalive_timeout 60s;

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian packages mocast needs, and does nothing when all are there.
-# Usage: scripts/setup.sh            (build + test dependencies, viewer, Xvfb for viewer tests)
+# Usage: scripts/setup.sh            (build + test dependencies, viewer, Xvfb for viewer tests,
+#                                    emscripten and chromium for the web viewer and its browser test;
+#                                    its JavaScript comes from npm at build time, web/fetch_npm.sh)
 set -euo pipefail
 
 packages=(
@@ -10,6 +12,7 @@ packages=(
   nlohmann-json3-dev libzstd-dev liblzma-dev libcli11-dev libdraco-dev libmeshoptimizer-dev
   libgl-dev libgl1-mesa-dri xvfb xauth python3 python3-matplotlib
   libcurl4-openssl-dev nginx
+  emscripten chromium
 )
 
 missing=()

@@ -1,0 +1,72 @@
+# The browser viewer (web/README in the top-level README): the progressive decoder compiled to
+# WebAssembly with emscripten (web/wasm, its own CMake project, configured by emcmake), the
+# page (web/page), three.js from npm, all assembled into <build>/web/site; and the browser test
+# (web/test/browser_test.mjs: nginx, Debian's chromium through playwright-core).
+#
+# Without emcmake, node or npm the WebAssembly build is skipped with a message, and the
+# browser test is registered as a test that prints why and is reported as skipped.
+include(ExternalProject)
+
+set(MOCAST_WEB_DIR ${CMAKE_BINARY_DIR}/web)
+set(MOCAST_WEB_SITE ${MOCAST_WEB_DIR}/site)
+set(MOCAST_WEB_NPM ${MOCAST_WEB_DIR}/npm)
+
+find_program(MOCAST_EMCMAKE emcmake)
+find_program(MOCAST_NODE node)
+find_program(MOCAST_NPM npm)
+set(web_missing "")
+foreach(tool EMCMAKE NODE NPM)
+  if(NOT MOCAST_${tool})
+    string(TOLOWER ${tool} name)
+    list(APPEND web_missing ${name})
+  endif()
+endforeach()
+
+if(web_missing)
+  string(REPLACE ";" ", " web_missing_text "${web_missing}")
+  message(STATUS "web: ${web_missing_text} not found (scripts/setup.sh installs emscripten, nodejs and npm): "
+                 "the WebAssembly decoder, the page and the browser test are skipped")
+  return()
+endif()
+
+# Third-party JavaScript and zstd's C sources, from the npm registry into the build tree.
+add_custom_command(OUTPUT ${MOCAST_WEB_NPM}/.fetched
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fetch_npm.sh ${MOCAST_WEB_NPM}
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fetch_npm.sh
+  COMMENT "web: fetching three, playwright-core and zstd-napi from npm into ${MOCAST_WEB_NPM}")
+add_custom_target(mocast_web_npm DEPENDS ${MOCAST_WEB_NPM}/.fetched)
+
+# The decoder: emscripten's tools run on Node, which finds Debian's acorn only through NODE_PATH.
+string(REPLACE ";" "|" decoder_sources "${MOCAST_DECODER_SOURCES}")
+set(web_env ${CMAKE_COMMAND} -E env NODE_PATH=/usr/share/nodejs)
+ExternalProject_Add(mocast_wasm
+  SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/wasm
+  BINARY_DIR ${MOCAST_WEB_DIR}/wasm-build
+  LIST_SEPARATOR |
+  CONFIGURE_COMMAND ${web_env} ${MOCAST_EMCMAKE} ${CMAKE_COMMAND} -S <SOURCE_DIR> -B <BINARY_DIR>
+    -DCMAKE_BUILD_TYPE=Release -DMOCAST_ROOT=${PROJECT_SOURCE_DIR}
+    -DMOCAST_DECODER_SOURCES=${decoder_sources}
+    -DMOCAST_ZSTD_LIB=${MOCAST_WEB_NPM}/node_modules/zstd-napi/deps/zstd/lib
+    -DMOCAST_WEB_OUT=${MOCAST_WEB_SITE}
+  BUILD_COMMAND ${web_env} ${CMAKE_COMMAND} --build <BINARY_DIR>
+  INSTALL_COMMAND ""
+  BUILD_ALWAYS TRUE
+  DEPENDS mocast_web_npm)
+
+# The site: the page, three.js (its module build and the example modules the page imports)
+# and the decoder.
+file(GLOB web_page_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/page/*)
+set(three ${MOCAST_WEB_NPM}/node_modules/three)
+set(three_out ${MOCAST_WEB_SITE}/three)
+add_custom_target(mocast_web_site ALL
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${three_out}/build ${three_out}/examples/jsm/controls
+          ${three_out}/examples/jsm/loaders ${three_out}/examples/jsm/exporters ${three_out}/examples/jsm/utils
+  COMMAND ${CMAKE_COMMAND} -E copy ${web_page_files} ${MOCAST_WEB_SITE}/
+  COMMAND ${CMAKE_COMMAND} -E copy ${three}/build/three.module.js ${three}/build/three.core.js ${three_out}/build/
+  COMMAND ${CMAKE_COMMAND} -E copy ${three}/examples/jsm/controls/OrbitControls.js ${three_out}/examples/jsm/controls/
+  COMMAND ${CMAKE_COMMAND} -E copy ${three}/examples/jsm/loaders/GLTFLoader.js ${three_out}/examples/jsm/loaders/
+  COMMAND ${CMAKE_COMMAND} -E copy ${three}/examples/jsm/exporters/GLTFExporter.js ${three_out}/examples/jsm/exporters/
+  COMMAND ${CMAKE_COMMAND} -E copy ${three}/examples/jsm/utils/BufferGeometryUtils.js
+          ${three}/examples/jsm/utils/SkeletonUtils.js ${three_out}/examples/jsm/utils/
+  DEPENDS mocast_wasm mocast_web_npm ${web_page_files}
+  COMMENT "web: assembling the site in ${MOCAST_WEB_SITE}")

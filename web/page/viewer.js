@@ -1,0 +1,450 @@
+// The mocast web viewer: ?src=URL of a .mocast file (any web server with byte ranges).
+// Optional: &target=KG %, &cap=Mbit/s, &k1=, &k2=, &color=shaded|segment|class,
+// &frame=f (pause at frame f), &ref=URL of the original as a .pc2 (the page then also shows
+// the true KG of every prefix). The coarse animation plays as soon as the base packet is
+// decoded and is refined in place as chunks arrive; playback never restarts.
+//
+// For scripts and tests, window.mocastViewer exposes the state ("loading", "base shown",
+// "complete", "stopped", "error"; also body[data-state]), one log entry per payload, the GLB
+// export, and a few hooks (see the end of this file).
+import * as THREE from 'three';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { GLTFExporter } from 'three/addons/exporters/GLTFExporter.js';
+import { loadModule, RangeStream, Decoder, StreamError } from './stream.js';
+
+const params = new URLSearchParams(location.search);
+const $ = (id) => document.getElementById(id);
+
+const state = {
+  phase: 'loading',
+  log: [],            // per payload: chunk, bytes, bpvf, kgReported, kgTrue, ms (since page start)
+  error: null,
+  firstFrameMs: null,
+  completeMs: null,
+};
+
+function setPhase(phase, text) {
+  state.phase = phase;
+  document.body.dataset.state = phase;
+  $('status').textContent = text || phase;
+}
+
+function showError(message) {
+  state.error = message;
+  $('error').textContent = message;
+  $('error').hidden = false;
+  setPhase('error', 'error');
+  console.error('mocast: ' + message);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Scene
+// ---------------------------------------------------------------------------------------------
+
+const canvas = $('view');
+const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+renderer.setPixelRatio(1);
+const scene = new THREE.Scene();
+scene.background = new THREE.Color(0x202428);
+const camera = new THREE.PerspectiveCamera(35, 1, 0.01, 1000);
+const controls = new OrbitControls(camera, canvas);
+scene.add(new THREE.HemisphereLight(0xffffff, 0x444455, 1.6));
+const sun = new THREE.DirectionalLight(0xffffff, 1.8);
+sun.position.set(1, 2, 1.5);
+scene.add(sun);
+const material = new THREE.MeshStandardMaterial({ color: 0xc8c0b4, roughness: 0.7, metalness: 0.0,
+                                                  side: THREE.DoubleSide });
+let mesh = null;
+
+const anim = {
+  numVertices: 0, numFrames: 0, frameRate: 30, positions: null, triangles: null,
+  frame: 0, shownFrame: -1, shownVersion: -1, version: 0, time: 0, paused: false,
+  colorMode: params.get('color') || 'shaded', colors: null, shownCluster: -1, up: 'y',
+};
+
+function resize() {
+  const w = canvas.clientWidth, h = canvas.clientHeight;
+  if (canvas.width !== w || canvas.height !== h) {
+    renderer.setSize(w, h, false);
+    camera.aspect = w / Math.max(1, h);
+    // The panel covers the left 250 pixels: the picture's centre moves right by half of that.
+    camera.setViewOffset(w, h, w > 500 ? -125 : 0, 0, w, h);
+    camera.updateProjectionMatrix();
+  }
+}
+
+// The up axis, by mocast-view's rule (client/viewer/camera.cpp up_axis_of_mesh, ported): Y
+// (OBJ, glTF, most tools) unless the first frame is mirror-symmetric across Y, i.e. Y is its
+// left-right axis, as in Quake's Z-up MD2 and MD3 models; then Z. Symmetry: of the two axes
+// other than the longest extent, the one whose mirror image through the centroid best overlaps
+// the vertices' occupancy of a 24-cell grid (intersection over union, at least 0.3).
+function upAxisOfMesh(p, n) {
+  if (n < 2) return 'y';
+  const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity], mean = [0, 0, 0];
+  for (let v = 0; v < n; ++v) {
+    for (let a = 0; a < 3; ++a) {
+      const x = p[v * 3 + a];
+      lo[a] = Math.min(lo[a], x);
+      hi[a] = Math.max(hi[a], x);
+      mean[a] += x / n;
+    }
+  }
+  let longest = 0;
+  for (let a = 1; a < 3; ++a) if (hi[a] - lo[a] > hi[longest] - lo[longest]) longest = a;
+  const cell = (hi[longest] - lo[longest]) / 24;
+  if (!(cell > 0) || !Number.isFinite(cell)) return 'y';
+  const dims = [0, 1, 2].map((a) => Math.floor((hi[a] - lo[a]) / cell) + 1);
+  const index = (x, y, z) => {
+    let i = 0;
+    const q = [x, y, z];
+    for (let a = 0; a < 3; ++a) {
+      const c = Math.floor((q[a] - lo[a]) / cell);
+      if (c < 0 || c >= dims[a]) return -1;
+      i = i * dims[a] + c;
+    }
+    return i;
+  };
+  const cells = dims[0] * dims[1] * dims[2];
+  const occupied = new Uint8Array(cells);
+  for (let v = 0; v < n; ++v) occupied[index(p[v * 3], p[v * 3 + 1], p[v * 3 + 2])] = 1;
+  let count = 0;
+  for (let c = 0; c < cells; ++c) count += occupied[c];
+  let symmetric = -1, best = -1;
+  for (let a = 0; a < 3; ++a) {
+    if (a === longest) continue;
+    const mirrored = new Uint8Array(cells);
+    let outside = 0;
+    for (let v = 0; v < n; ++v) {
+      const m = [p[v * 3], p[v * 3 + 1], p[v * 3 + 2]];
+      m[a] = 2 * mean[a] - m[a];
+      const i = index(m[0], m[1], m[2]);
+      if (i < 0) ++outside; else mirrored[i] = 1;
+    }
+    let both = 0, mirrorCount = 0;
+    for (let c = 0; c < cells; ++c) { both += occupied[c] & mirrored[c]; mirrorCount += mirrored[c]; }
+    const overlap = both / (count + mirrorCount + outside - both);
+    if (overlap > best) { best = overlap; symmetric = a; }
+  }
+  return symmetric === 1 && best >= 0.3 ? 'z' : 'y';
+}
+
+function boxOf(positions) {
+  const box = new THREE.Box3();
+  const v = new THREE.Vector3();
+  for (let i = 0; i < positions.length; i += 3) box.expandByPoint(v.set(positions[i], positions[i + 1], positions[i + 2]));
+  return box;
+}
+
+// Builds the mesh from the first reconstruction and frames the camera on the whole animation.
+function buildMesh(rec, triangles) {
+  const geometry = new THREE.BufferGeometry();
+  geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(rec.numVertices * 3), 3));
+  geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(rec.numVertices * 3), 3));
+  geometry.setAttribute('color', new THREE.BufferAttribute(new Float32Array(rec.numVertices * 3).fill(1), 3));
+  geometry.setIndex(new THREE.BufferAttribute(triangles, 1));
+  mesh = new THREE.Mesh(geometry, material);
+  const box = boxOf(rec.positions);
+  anim.up = upAxisOfMesh(rec.positions, rec.numVertices);
+  if (anim.up === 'z') mesh.rotation.x = -Math.PI / 2;
+  mesh.frustumCulled = false;
+  scene.add(mesh);
+  mesh.updateMatrixWorld();
+  const world = box.clone().applyMatrix4(mesh.matrixWorld);
+  const center = world.getCenter(new THREE.Vector3());
+  const size = world.getSize(new THREE.Vector3()).length();
+  controls.target.copy(center);
+  camera.position.copy(center).add(new THREE.Vector3(0.55, 0.35, 1.0).normalize().multiplyScalar(size * 1.5));
+  camera.near = size / 100;
+  camera.far = size * 20;
+  camera.updateProjectionMatrix();
+  controls.update();
+}
+
+function updateColors() {
+  if (!mesh) return;
+  const useColors = anim.colorMode !== 'shaded' && anim.colors;
+  if (material.vertexColors !== Boolean(useColors)) {
+    material.vertexColors = Boolean(useColors);
+    material.color.set(useColors ? 0xffffff : 0xc8c0b4);
+    material.needsUpdate = true;
+  }
+  anim.shownCluster = -1;
+}
+
+function drawFrame() {
+  if (!mesh || !anim.positions) return;
+  const f = anim.frame;
+  if (f !== anim.shownFrame || anim.version !== anim.shownVersion) {
+    const n3 = anim.numVertices * 3;
+    const pos = mesh.geometry.attributes.position;
+    pos.array.set(anim.positions.subarray(f * n3, (f + 1) * n3));
+    pos.needsUpdate = true;
+    mesh.geometry.computeVertexNormals();
+    anim.shownFrame = f;
+    anim.shownVersion = anim.version;
+  }
+  if (anim.colorMode !== 'shaded' && anim.colors && anim.session) {
+    const cluster = anim.session.clusterOfFrame(f);
+    if (cluster !== anim.shownCluster) {
+      const n3 = anim.numVertices * 3;
+      const col = mesh.geometry.attributes.color;
+      col.array.set(anim.colors.rgb.subarray(cluster * n3, (cluster + 1) * n3));
+      col.needsUpdate = true;
+      anim.shownCluster = cluster;
+    }
+  }
+  $('s-frame').textContent = `${f + 1} / ${anim.numFrames}${anim.paused ? ' (paused)' : ''}`;
+  $('s-up').textContent = `+${anim.up.toUpperCase()}`;
+}
+
+let last = performance.now();
+function tick(t) {
+  const dt = (t - last) / 1000;
+  last = t;
+  resize();
+  if (anim.numFrames > 0 && !anim.paused) {
+    anim.time += dt;
+    anim.frame = Math.floor(anim.time * anim.frameRate) % anim.numFrames;
+  }
+  drawFrame();
+  controls.update();
+  renderer.render(scene, camera);
+  requestAnimationFrame(tick);
+}
+requestAnimationFrame(tick);
+
+// ---------------------------------------------------------------------------------------------
+// Panel
+// ---------------------------------------------------------------------------------------------
+
+function fmtBytes(b) { return b >= 1e6 ? `${(b / 1e6).toFixed(2)} MB` : `${(b / 1e3).toFixed(1)} kB`; }
+
+function updatePanel(stream) {
+  const dec = stream.dec;
+  const received = dec.chunksReceived;
+  $('s-bytes').textContent = fmtBytes(stream.bytes);
+  if (anim.numFrames > 0) $('s-bpvf').textContent = (stream.bytes * 8 / (anim.numVertices * anim.numFrames)).toFixed(3);
+  const kg = dec.kgReported(received - 1);
+  $('s-kg').textContent = kg >= 0 ? `${kg.toFixed(3)} %${stream.skipping() ? ' (lower bound)' : ''}` : '-';
+  $('s-chunks').textContent = `${received} of ${dec.chunkCount}`;
+  const bw = stream.busySeconds > 0 ? stream.wireBytes * 8 / stream.busySeconds / 1e6 : 0;
+  $('s-bw').textContent = `${bw.toFixed(2)} Mbit/s${stream.capBitsPerS > 0 ? ` (cap ${(stream.capBitsPerS / 1e6).toFixed(2)})` : ''}`;
+  const last = state.log[state.log.length - 1];
+  if (last && last.kgTrue !== null) {
+    $('row-kg-true').hidden = false;
+    $('s-kg-true').textContent = `${last.kgTrue.toFixed(3)} %`;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Streaming
+// ---------------------------------------------------------------------------------------------
+
+let mod = null;
+let stream = null;
+let original = null;  // Float32Array of the original's positions (from ?ref=), or null
+
+async function readPc2(url) {
+  const resp = await fetch(url);
+  if (!resp.ok) throw new StreamError(`HTTP ${resp.status} for ${url}`);
+  const b = await resp.arrayBuffer();
+  const v = new DataView(b);
+  const n = v.getInt32(16, true), f = v.getInt32(28, true);
+  if (b.byteLength !== 32 + n * f * 12) throw new StreamError(`${url} is not a PC2 point cache`);
+  return new Float32Array(b.slice(32));
+}
+
+function onPayload(c) {
+  const rec = stream.dec.reconstruct();
+  if (c === 0) {
+    Object.assign(anim, { numVertices: rec.numVertices, numFrames: rec.numFrames, frameRate: rec.frameRate });
+    anim.triangles = stream.dec.triangles();
+    if (!mesh) buildMesh(rec, anim.triangles);
+  }
+  anim.positions = rec.positions;
+  anim.session = stream.dec;
+  anim.version++;
+  if (c === 0 || anim.colorMode !== 'shaded') refreshColors();
+  const kgTrue = original ? stream.dec.kgAgainst(original) : null;
+  state.log.push({ chunk: c, bytes: stream.bytes, wireBytes: stream.wireBytes, kgReported: stream.dec.kgReported(c),
+                   kgTrue, ms: performance.now() });
+  if (c === 0) {
+    state.firstFrameMs = performance.now();
+    drawFrame();
+    renderer.render(scene, camera);
+    setPhase('base shown');
+  } else {
+    setPhase('refining', `refining: chunk ${c} of ${stream.dec.chunkCount - 1}`);
+  }
+  updatePanel(stream);
+}
+
+function refreshColors() {
+  if (!stream || anim.colorMode === 'shaded') { anim.colors = null; updateColors(); return; }
+  anim.colors = stream.dec.colors(anim.colorMode);
+  updateColors();
+}
+
+function onEnd(reason) {
+  updatePanel(stream);
+  if (reason === 'complete') {
+    state.completeMs = performance.now();
+    setPhase('complete');
+  } else {
+    setPhase('stopped', reason.replace(/_/g, ' '));
+  }
+}
+
+function settings() {
+  return {
+    k1: Math.max(1, Number($('c-k1').value) || 1),
+    k2: Math.max(1, Number($('c-k2').value) || 1),
+    targetKg: Math.max(0, Number($('c-target').value) || 0),
+    capBitsPerS: Math.max(0, Number($('c-cap').value) || 0) * 1e6,
+  };
+}
+
+async function start() {
+  const src = params.get('src');
+  if (!src) { showError('no stream given: open this page with ?src=URL of a .mocast file'); return; }
+  if (stream) stream.cancel();
+  const mine = new RangeStream(mod, new URL(src, location.href).href, settings());
+  stream = mine;
+  state.startMs = performance.now();
+  setPhase('loading', 'fetching the base packet');
+  try {
+    await mine.openBase();
+    if (stream !== mine) return;
+    onPayload(0);
+    await mine.refine((c) => { if (stream === mine) onPayload(c); }, (r) => { if (stream === mine) onEnd(r); });
+  } catch (e) {
+    if (stream === mine) showError(e instanceof StreamError ? e.message : `unexpected error: ${e.message || e}`);
+  }
+}
+
+function wirePanel() {
+  if (params.has('target')) $('c-target').value = params.get('target');
+  if (params.has('cap')) $('c-cap').value = params.get('cap');
+  if (params.has('k1')) $('c-k1').value = params.get('k1');
+  if (params.has('k2')) $('c-k2').value = params.get('k2');
+  $('c-color').value = anim.colorMode;
+  $('c-target').addEventListener('change', () => stream && stream.setLimits(settings().targetKg));
+  $('c-cap').addEventListener('change', () => { if (stream) { stream.setCap(settings().capBitsPerS); updatePanel(stream); } });
+  $('c-stop').addEventListener('click', () => stream && stream.stop());
+  $('c-continue').addEventListener('click', () => { if (stream) { stream.continueRun(); setPhase('refining', 'continuing'); } });
+  // New frame skipping restarts from the base packet, as in mocast-view; playback goes on.
+  for (const id of ['c-k1', 'c-k2']) $(id).addEventListener('change', () => start());
+  $('c-color').addEventListener('change', () => { anim.colorMode = $('c-color').value; refreshColors(); });
+  $('c-pause').addEventListener('click', () => { anim.paused = !anim.paused; $('c-pause').textContent = anim.paused ? 'play' : 'pause'; });
+  $('c-export').addEventListener('click', async () => {
+    const glb = await exportGlb();
+    const a = document.createElement('a');
+    a.href = URL.createObjectURL(new Blob([glb], { type: 'model/gltf-binary' }));
+    a.download = (params.get('src') || 'stream').split('/').pop().replace(/\.mocast$/, '') + '.glb';
+    a.click();
+  });
+  if (params.has('frame')) { anim.paused = true; anim.frame = Number(params.get('frame')) || 0; }
+}
+
+// The current reconstruction as a GLB laid out as three.js's MDDLoader builds a cache (and as
+// `mocast decode -o x.glb` writes): one morph target per frame and a weights track one-hot on
+// frame k at time k / fps, exported by three.js's GLTFExporter.
+async function exportGlb() {
+  const n3 = anim.numVertices * 3, f = anim.numFrames;
+  const geometry = new THREE.BufferGeometry();
+  geometry.setAttribute('position', new THREE.BufferAttribute(anim.positions.slice(0, n3), 3));
+  geometry.setIndex(new THREE.BufferAttribute(anim.triangles, 1));
+  geometry.morphAttributes.position = [];
+  for (let k = 0; k < f; ++k) {
+    geometry.morphAttributes.position.push(new THREE.BufferAttribute(anim.positions.slice(k * n3, (k + 1) * n3), 3));
+  }
+  geometry.morphTargetsRelative = false;
+  const exported = new THREE.Mesh(geometry, new THREE.MeshStandardMaterial());
+  exported.name = 'mocast';
+  exported.updateMorphTargets();
+  const times = new Float32Array(f), values = new Float32Array(f * f);
+  for (let k = 0; k < f; ++k) { times[k] = k / anim.frameRate; values[k * f + k] = 1; }
+  const clip = new THREE.AnimationClip('mocast', -1, [new THREE.NumberKeyframeTrack('.morphTargetInfluences', times, values)]);
+  return new GLTFExporter().parseAsync(exported, { binary: true, animations: [clip] });
+}
+
+// ---------------------------------------------------------------------------------------------
+// Hooks for scripts and tests
+// ---------------------------------------------------------------------------------------------
+
+// Mean absolute difference per channel (0..255) between two RGBA captures, and the fraction
+// of pixels that differ from the background by more than 8 (non-blank check).
+function capture() {
+  renderer.render(scene, camera);
+  const gl = renderer.getContext();
+  const w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
+  const px = new Uint8Array(w * h * 4);
+  gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+  return px;
+}
+const captures = {};
+
+window.mocastViewer = {
+  state,
+  exportGlb,
+  get frames() { return anim.numFrames; },
+  setFrame(f) { anim.paused = true; anim.frame = f; drawFrame(); renderer.render(scene, camera); },
+  // Replaces the shown positions (e.g. a native decode, for a reference picture).
+  showPositions(positions) { anim.positions = positions; anim.version++; drawFrame(); renderer.render(scene, camera); },
+  positions() { return anim.positions; },
+  capture(name) {
+    const px = capture();
+    captures[name] = px;
+    const bg = [0x20, 0x24, 0x28];
+    let differing = 0;
+    for (let i = 0; i < px.length; i += 4) {
+      if (Math.abs(px[i] - bg[0]) + Math.abs(px[i + 1] - bg[1]) + Math.abs(px[i + 2] - bg[2]) > 24) ++differing;
+    }
+    return { width: renderer.getContext().drawingBufferWidth, nonBackground: differing / (px.length / 4) };
+  },
+  difference(a, b) {
+    const x = captures[a], y = captures[b];
+    let sum = 0;
+    for (let i = 0; i < x.length; i += 4) sum += Math.abs(x[i] - y[i]) + Math.abs(x[i + 1] - y[i + 1]) + Math.abs(x[i + 2] - y[i + 2]);
+    return sum / (x.length / 4 * 3);
+  },
+  // Decodes a whole file already in memory, `runs` times, and returns the best wall time (ms)
+  // of open + every chunk + reconstruct: the decoder's cost without the network.
+  async benchDecode(url, runs = 5) {
+    const bytes = new Uint8Array(await (await fetch(url)).arrayBuffer());
+    let best = Infinity;
+    for (let r = 0; r < runs; ++r) {
+      const dec = new Decoder(mod);
+      const t0 = performance.now();
+      dec.readIndex(bytes.subarray(0, dec.headerSize(bytes)));
+      dec.open(bytes.subarray(0, dec.baseEnd), 1, 1);
+      for (let c = 1; c < dec.chunkCount; ++c) {
+        const off = dec.chunkOffset(c);
+        dec.addChunk(bytes.subarray(off, off + dec.chunkLength(c)));
+      }
+      dec.reconstruct();
+      best = Math.min(best, performance.now() - t0);
+      dec.free();
+    }
+    return best;
+  },
+};
+
+// ---------------------------------------------------------------------------------------------
+
+wirePanel();
+(async () => {
+  try {
+    mod = await loadModule();
+  } catch (e) {
+    showError(`cannot load the WebAssembly decoder: ${e.message || e}`);
+    return;
+  }
+  try {
+    if (params.get('ref')) original = await readPc2(new URL(params.get('ref'), location.href).href);
+  } catch (e) {
+    showError(e.message);
+    return;
+  }
+  start();
+})();
