@@ -26,6 +26,11 @@ if(web_missing)
   string(REPLACE ";" ", " web_missing_text "${web_missing}")
   message(STATUS "web: ${web_missing_text} not found (scripts/setup.sh installs emscripten, nodejs and npm): "
                  "the WebAssembly decoder, the page and the browser test are skipped")
+  if(MOCAST_BUILD_TESTS)
+    add_test(NAME web_browser_viewer COMMAND ${CMAKE_COMMAND} -E echo
+             "SKIPPED: ${web_missing_text} not found, the WebAssembly decoder was not built")
+    set_tests_properties(web_browser_viewer PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED:")
+  endif()
   return()
 endif()
 
@@ -70,3 +75,13 @@ add_custom_target(mocast_web_site ALL
           ${three}/examples/jsm/utils/SkeletonUtils.js ${three_out}/examples/jsm/utils/
   DEPENDS mocast_wasm mocast_web_npm ${web_page_files}
   COMMENT "web: assembling the site in ${MOCAST_WEB_SITE}")
+
+# The browser test: a real nginx serves the site and a sample encode, Debian's chromium renders
+# the page headless (playwright-core drives it); the native mocast program gives the reference.
+if(MOCAST_BUILD_TESTS)
+  add_test(NAME web_browser_viewer
+    COMMAND ${MOCAST_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/test/browser_test.mjs
+            --build ${CMAKE_BINARY_DIR} --scripts ${PROJECT_SOURCE_DIR}/scripts)
+  set_tests_properties(web_browser_viewer PROPERTIES TIMEOUT 240 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
+    ENVIRONMENT "NODE_PATH=${MOCAST_WEB_NPM}/node_modules")
+endif()
