@@ -35,7 +35,7 @@ std::chrono::steady_clock::duration ServerShared::watchdog_period() const {
 }
 
 double ServerShared::pacing_quantum_seconds() const {
-  constexpr double kBase = 0.010, kMax = 0.250, kWakeupsPerSecond = 40000;
+  constexpr double kBase = 0.010, kMax = 1.0, kWakeupsPerSecond = 10000;
   return std::clamp(double(open_sessions.load(std::memory_order_relaxed)) / kWakeupsPerSecond, kBase, kMax);
 }
 
@@ -76,6 +76,9 @@ Status Server::start() {
   if (!ec) acceptor_.set_option(asio::socket_base::reuse_address(true), ec);
   if (!ec) acceptor_.bind(endpoint, ec);
   if (!ec) acceptor_.listen(asio::socket_base::max_listen_connections, ec);
+  // Only for the synchronous accepts that drain the backlog (accept_next); async_accept is
+  // unaffected.
+  if (!ec) acceptor_.non_blocking(true, ec);
   if (ec) {
     return make_error(ErrorCode::kIo, "cannot listen on " + shared_.options.listen + ":" +
                                           std::to_string(shared_.options.port) + ": " + ec.message());
@@ -113,23 +116,37 @@ void Server::accept_next() {
       accept_next();
       return;
     }
-    const uint64_t id = next_id_++;  // accept handlers are serialised: one accept at a time
-    auto session = std::make_shared<Session>(std::move(socket), shared_, id);
-    size_t active;
-    {
-      std::lock_guard lock(shared_.mutex);
-      active = shared_.sessions.size();
-      shared_.sessions[id] = session;
-      ++shared_.open_sessions;
-    }
-    ++shared_.accepted;
-    if (active >= shared_.options.max_sessions) {
-      session->refuse("too many sessions (" + std::to_string(active) + ")");
-    } else {
-      session->start();
+    add_session(std::move(socket));
+    // An accept handler waits a whole turn of the io_context (every due timer and write of the
+    // open sessions), so one connection per handler caps connection set-up at a few dozen a
+    // second once thousands of sessions stream; take what else is queued, up to a batch.
+    constexpr int kAcceptBatch = 64;
+    for (int i = 1; i < kAcceptBatch; ++i) {
+      asio::ip::tcp::socket next(asio::make_strand(io_));
+      acceptor_.accept(next, ec);
+      if (ec) break;  // would_block: the backlog is empty (other errors: async_accept reports them)
+      add_session(std::move(next));
     }
     accept_next();
   });
+}
+
+void Server::add_session(asio::ip::tcp::socket socket) {
+  const uint64_t id = next_id_++;  // accept handlers are serialised: one accept at a time
+  auto session = std::make_shared<Session>(std::move(socket), shared_, id);
+  size_t active;
+  {
+    std::lock_guard lock(shared_.mutex);
+    active = shared_.sessions.size();
+    shared_.sessions[id] = session;
+    ++shared_.open_sessions;
+  }
+  ++shared_.accepted;
+  if (active >= shared_.options.max_sessions) {
+    session->refuse("too many sessions (" + std::to_string(active) + ")");
+  } else {
+    session->start();
+  }
 }
 
 void Server::request_stop() {

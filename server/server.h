@@ -80,8 +80,10 @@ struct ServerShared {
   // [10 ms, 1 s] (one wake-up per second per session with the default deadlines).
   std::chrono::steady_clock::duration watchdog_period() const;
   // Pacing quantum of capped sessions now (codec/stream_policy.h pacing_slice_bytes): 10 ms,
-  // lengthened when many sessions are open so that all their writes and timer wake-ups
-  // together stay near 40,000 a second (250 ms at 10,000 sessions).
+  // lengthened when many sessions are open so that all their paced writes together stay near
+  // 10,000 a second (100 ms at 1,000 sessions, 1 s from 10,000 on): on loopback each write
+  // costs a pass through both TCP stacks, and the writes are what a server of many sessions
+  // spends its CPU on.
   double pacing_quantum_seconds() const;
 
   void log(const std::string& line) const;
@@ -125,6 +127,7 @@ class Server {
 
  private:
   void accept_next();
+  void add_session(boost::asio::ip::tcp::socket socket);
 
   ServerShared shared_;
   boost::asio::io_context io_;

@@ -250,7 +250,9 @@ void Session::on_update(const wire::UpdateSettings& u) {
 void Session::set_bandwidth(uint64_t bps) {
   bandwidth_bps_ = bps;
   const double rate = double(bps) / 8.0;
-  bucket_.set_rate(rate, std::clamp(rate * kBurstSeconds, 2048.0, 131072.0), pace_seconds(Clock::now()));
+  // At least two pacing quanta, so a slice never waits for a full bucket.
+  const double burst_s = std::max(kBurstSeconds, 2 * shared_.pacing_quantum_seconds());
+  bucket_.set_rate(rate, std::clamp(rate * burst_s, 2048.0, 131072.0), pace_seconds(Clock::now()));
   paced_ = bps > 0 || shared_.options.server_bandwidth_bps > 0;
 }
 
