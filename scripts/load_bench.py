@@ -49,6 +49,25 @@ def status_kib(pid, key):
     return 0
 
 
+def sched_seconds(pid):
+    """(seconds run on a CPU, seconds runnable but waiting for one) summed over the process's
+    threads (/proc/PID/task/*/schedstat): the wait is what the machine's other load costs it."""
+    run = wait = 0
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return None
+    for t in tasks:
+        try:
+            with open(f"/proc/{pid}/task/{t}/schedstat") as f:
+                fields = f.read().split()
+            run += int(fields[0])
+            wait += int(fields[1])
+        except (OSError, IndexError, ValueError):
+            pass
+    return run / 1e9, wait / 1e9
+
+
 def mem_available_kib():
     with open("/proc/meminfo") as f:
         for line in f:
@@ -75,23 +94,58 @@ def fd_limit_for(n):
 
 
 class Sampler:
-    """Peak RSS and CPU of a process, sampled every 0.5 s while a step runs."""
+    """Peak RSS and CPU of a process while a step runs, and how loaded the machine is: the load
+    average at the start and end, and how late a 20 ms sleep of this (otherwise idle) thread
+    wakes up (on an idle machine well under 1 ms; on a shared one it is the scheduling delay
+    every timer of the server and the generator meets too)."""
+
+    PERIOD = 0.02
 
     def __init__(self, pid):
         self.pid = pid
         self.peak_rss = 0
+        self.lateness = []
+        self.generator = None  # (pid, first schedstat, latest schedstat) once watch() is called
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
     def _run(self):
-        while not self._stop.wait(0.5):
-            try:
-                self.peak_rss = max(self.peak_rss, status_kib(self.pid, "VmRSS"))
-            except OSError:
+        n = 0
+        while True:
+            t = time.monotonic()
+            if self._stop.wait(self.PERIOD):
                 return
+            self.lateness.append(time.monotonic() - t - self.PERIOD)
+            n += 1
+            if n % 25 == 0:
+                if self.generator:
+                    latest = sched_seconds(self.generator[0])
+                    if latest:
+                        self.generator[2] = latest
+                try:
+                    self.peak_rss = max(self.peak_rss, status_kib(self.pid, "VmRSS"))
+                except OSError:
+                    return
+
+    def watch(self, pid):
+        """Also follows the scheduling of a second process (the generator) until it ends."""
+        first = sched_seconds(pid) or (0.0, 0.0)
+        self.generator = [pid, first, first]
+
+    def waits(self):
+        """{process: (run s, wait s)} over the step."""
+        out = {}
+        if self.sched0 and self.sched1:
+            out["server"] = (self.sched1[0] - self.sched0[0], self.sched1[1] - self.sched0[1])
+        if self.generator:
+            _, a, b = self.generator
+            out["generator"] = (b[0] - a[0], b[1] - a[1])
+        return out
 
     def __enter__(self):
+        self.load0 = os.getloadavg()[0]
         self.cpu0, self.t0 = cpu_seconds(self.pid), time.time()
+        self.sched0 = sched_seconds(self.pid)
         self._thread.start()
         return self
 
@@ -99,8 +153,14 @@ class Sampler:
         self._stop.set()
         self._thread.join()
         self.cpu = cpu_seconds(self.pid) - self.cpu0
+        self.sched1 = sched_seconds(self.pid)
         self.wall = time.time() - self.t0
+        self.load1 = os.getloadavg()[0]
         return False
+
+    def late_ms(self, q):
+        v = sorted(self.lateness)
+        return 1000 * v[min(len(v) - 1, int(q * len(v)))] if v else 0.0
 
 
 def sample_file(build, server_bin):
@@ -121,15 +181,24 @@ def run_step(args, bench_bin, port, clients, server_pid, idle_rss):
            "--bandwidth", args.bandwidth, "--spread", str(args.spread), "--threads", str(args.generator_threads),
            "--sources", str(args.sources), "--grace", str(args.grace), "--json"]
     with Sampler(server_pid) as s:
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=args.seconds + args.grace + 120)
-    if not r.stdout.strip():
-        print(f"load_bench: mocast-load-bench failed ({r.returncode}): {r.stderr.strip()}", file=sys.stderr)
+        gen = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        s.watch(gen.pid)
+        try:
+            out, err = gen.communicate(timeout=args.seconds + args.grace + 120)
+        except subprocess.TimeoutExpired:
+            gen.kill()
+            out, err = gen.communicate()
+    if not out.strip():
+        print(f"load_bench: mocast-load-bench failed ({gen.returncode}): {err.strip()}", file=sys.stderr)
         sys.exit(2)
-    res = json.loads(r.stdout)
+    res = json.loads(out)
     res["server_cpu_s"] = s.cpu
     res["server_wall_s"] = s.wall
     res["server_peak_rss_kib"] = s.peak_rss
     res["server_idle_rss_kib"] = idle_rss
+    res["load"] = (s.load0, s.load1)
+    res["late_ms"] = (s.late_ms(0.5), s.late_ms(0.99), s.late_ms(1.0))
+    res["sched"] = s.waits()
     res["meets"] = (res["sessions_failed"] == 0 and res["connect_failed"] == 0 and res["unfinished"] == 0 and
                     res["ratio_median"] >= 0.95 and res["ratio_p10"] >= 0.9)
     return res
@@ -154,6 +223,12 @@ def print_step(res, args):
     print(f"generator               CPU {res['generator_cpu_s']:.1f} s ({100 * res['generator_cpu_s'] / res['seconds']:.0f}"
           f" % of one core, {res['threads']} thread(s)), "
           f"RSS peak {res['generator_peak_rss_kib'] / 1024:.0f} MiB")
+    print(f"machine                 load average {res['load'][0]:.1f} at the start, {res['load'][1]:.1f} at the end "
+          f"({os.cpu_count()} cores); a 20 ms sleep woke late by median {res['late_ms'][0]:.1f} ms, "
+          f"p99 {res['late_ms'][1]:.1f} ms, max {res['late_ms'][2]:.0f} ms")
+    for who, (run, wait) in res["sched"].items():
+        print(f"  {who + ' threads':<21} ran {run:.1f} s on a CPU and waited {wait:.1f} s runnable for one "
+              f"({100 * wait / max(1e-9, run + wait):.0f} % of their runnable time queued behind other processes)")
     print(f"targets                 median >= 0.95, p10 >= 0.9, no failures: {'met' if res['meets'] else 'MISSED'}")
 
 

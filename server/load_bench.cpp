@@ -4,7 +4,10 @@
 // EndOfStream, records achieved / cap, and subscribes again on the same connection until the
 // time is up. Prints sessions completed, failures, aggregate throughput, the achieved/cap
 // distribution and the generator's own CPU and memory (so a reader can see it was not the
-// bottleneck); scripts/load_bench.py adds the server's CPU and memory. It does not decode.
+// bottleneck); scripts/load_bench.py adds the server's CPU and memory. It does not decode, so
+// with --per-session (each session's rate and the arrival of its base packet and of a KG mark)
+// it also measures a shaped link's share per viewer without decoders competing for the CPU
+// (scripts/shared_link.py).
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -44,6 +47,11 @@ struct Totals {
   std::vector<double> rate_mbps;   // achieved rate of each completed session
   std::map<std::string, uint64_t> errors;  // message -> count
   int finished_clients = 0;
+  // With --per-session: each completed session's rate and when its base and its KG mark arrived.
+  struct SessionRecord {
+    double mbps, base_ms, kg_ms;  // kg_ms < 0: the mark was never reached
+  };
+  std::vector<SessionRecord> records;
 };
 
 // Sessions connected right now and at most, over all threads.
@@ -55,6 +63,8 @@ struct Config {
   Clock::time_point end;
   std::chrono::milliseconds connect_timeout{10000};
   std::vector<asio::ip::address> sources;  // empty: the OS picks the source address
+  double kg_mark = -1;  // >= 0: record per session (Totals::records) when KG <= kg_mark arrived
+  bool once = false;    // each client streams once instead of until the end of the run
 };
 
 // One thread: an io_context, its clients, and the connects it lets run at once.
@@ -125,13 +135,21 @@ class BenchClient : public std::enable_shared_from_this<BenchClient> {
     session_->subscribe(config_.name, settings);
     started_ = Clock::now();
     bytes_ = 0;
+    base_ms_ = kg_ms_ = -1;
     streaming_ = true;
   }
+  double ms_since_start() const { return std::chrono::duration<double, std::milli>(Clock::now() - started_).count(); }
   void on_event(StreamEvent& e) {
     Totals& t = worker_.totals;
     switch (e.kind) {
       case StreamEvent::Kind::kBase:
-      case StreamEvent::Kind::kChunk: bytes_ += e.payload_bytes; break;
+      case StreamEvent::Kind::kChunk:
+        bytes_ += e.payload_bytes;
+        if (config_.kg_mark >= 0) {
+          if (e.kind == StreamEvent::Kind::kBase) base_ms_ = ms_since_start();
+          if (kg_ms_ < 0 && e.kg_after <= config_.kg_mark) kg_ms_ = ms_since_start();
+        }
+        break;
       case StreamEvent::Kind::kEnd: {
         const double s = std::chrono::duration<double>(Clock::now() - started_).count();
         ++t.sessions_completed;
@@ -139,7 +157,8 @@ class BenchClient : public std::enable_shared_from_this<BenchClient> {
         streaming_ = false;
         if (s > 0) t.rate_mbps.push_back(double(bytes_) * 8 / s / 1e6);
         if (s > 0 && cap_ > 0) t.rate_ratio.push_back(double(bytes_) * 8 / s / double(cap_));
-        if (Clock::now() >= config_.end) {
+        if (config_.kg_mark >= 0 && s > 0) t.records.push_back({double(bytes_) * 8 / s / 1e6, base_ms_, kg_ms_});
+        if (config_.once || Clock::now() >= config_.end) {
           done_ = true;
           session_->close();
         } else {
@@ -179,6 +198,7 @@ class BenchClient : public std::enable_shared_from_this<BenchClient> {
   std::shared_ptr<AsyncSession> session_;
   Clock::time_point started_;
   uint64_t bytes_ = 0;
+  double base_ms_ = -1, kg_ms_ = -1;
   bool streaming_ = false;
   bool done_ = false;
 };
@@ -214,8 +234,8 @@ int main(int argc, char** argv) {
   std::string host = "127.0.0.1", name = "sample", rate_text = "1M";
   uint16_t port = 0;
   int clients = 200, threads = 1, sources = 0, max_pending = 256;
-  double seconds = 10, spread = 0.5, grace = 30;
-  bool json = false;
+  double seconds = 10, spread = 0.5, grace = 30, kg_mark = -1;
+  bool json = false, once = false;
   app.add_option("--host", host, "Server address (loopback)")->capture_default_str();
   app.add_option("--port", port, "Server port")->required();
   app.add_option("--name", name, "Sequence to fetch")->capture_default_str();
@@ -233,6 +253,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 10000));
   app.add_option("--grace", grace, "Seconds sessions still running at the end may take to finish")
       ->capture_default_str()->check(CLI::Range(0.0, 600.0));
+  app.add_option("--per-session", kg_mark, "With --json: list every completed session (Mbit/s, ms to its base "
+                                          "packet and to the first payload with KG <= this, percent)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--once", once, "Each client streams the sequence once (all start together) instead of until "
+                               "--seconds have passed");
   app.add_flag("--json", json, "Figures as one JSON object");
   CLI11_PARSE(app, argc, argv);
   const auto rate = mocast::parse_rate(rate_text);
@@ -248,6 +273,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   config.name = name;
+  config.kg_mark = kg_mark;
+  config.once = once;
   for (int i = 0; i < sources; ++i) {
     // 127.0.1.0 onwards: distinct loopback sources, away from the server's 127.0.0.1.
     const uint32_t v = (127u << 24) | (uint32_t(256 + i) & 0xFFFFFFu);
@@ -304,6 +331,7 @@ int main(int argc, char** argv) {
     sum.rate_ratio.insert(sum.rate_ratio.end(), t.rate_ratio.begin(), t.rate_ratio.end());
     sum.rate_mbps.insert(sum.rate_mbps.end(), t.rate_mbps.begin(), t.rate_mbps.end());
     for (const auto& [m, n] : t.errors) sum.errors[m] += n;
+    sum.records.insert(sum.records.end(), t.records.begin(), t.records.end());
   }
   const auto& r = sum.rate_ratio;
   const auto& mb = sum.rate_mbps;
@@ -329,7 +357,17 @@ int main(int argc, char** argv) {
       std::printf("%s\"%s\":%llu", first ? "" : ",", quoted.c_str(), (unsigned long long)n);
       first = false;
     }
-    std::printf("}}\n");
+    std::printf("}");
+    if (kg_mark >= 0) {
+      std::printf(",\"sessions\":[");
+      for (size_t i = 0; i < sum.records.size(); ++i) {
+        const auto& rec = sum.records[i];
+        std::printf("%s{\"mbps\":%.4f,\"base_ms\":%.1f,\"kg_ms\":%.1f}", i ? "," : "", rec.mbps, rec.base_ms,
+                    rec.kg_ms);
+      }
+      std::printf("]");
+    }
+    std::printf("}\n");
     return ok ? 0 : 2;
   }
   std::printf("clients                 %d (peak %d connected at once)\n", clients, g_peak_connected.load());
