@@ -171,7 +171,8 @@ export class RangeStream {
   }
 
   // Header, index and base packet; the decoder is open afterwards.
-  async openBase() {
+  // onBaseIn(ms) is called when the base packet's bytes are in, before decoding.
+  async openBase(onBaseIn = () => {}) {
     this.setCap(this.capBitsPerS);
     let head = await this.get(0, kIndexProbeBytes);
     const need = this.dec.headerSize(head);
@@ -187,6 +188,7 @@ export class RangeStream {
     }
     const baseEnd = this.dec.baseEnd;
     const base = head.length >= baseEnd ? head.subarray(0, baseEnd) : concat(head, await this.get(head.length, baseEnd));
+    onBaseIn(performance.now());
     this.dec.open(base, this.k1, this.k2);
     this.mod._mc_set_limits(this.dec.s, this.limits.targetKg, this.limits.budget);
     this.bytes = baseEnd;
@@ -254,6 +256,6 @@ function concat(a, b) {
 // The decoder module, loaded once per page.
 let modulePromise = null;
 export function loadModule() {
-  if (!modulePromise) modulePromise = globalThis.createMocastDecoder();
+  if (!modulePromise) modulePromise = globalThis.mocastDecoderModule || globalThis.createMocastDecoder();
   return modulePromise;
 }

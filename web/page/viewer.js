@@ -21,6 +21,10 @@ const state = {
   error: null,
   firstFrameMs: null,
   completeMs: null,
+  // Page clock (ms since navigation) at: decoder loaded, base packet in, decoder open.
+  moduleMs: null,
+  baseInMs: null,
+  openMs: null,
 };
 
 function setPhase(phase, text) {
@@ -55,6 +59,9 @@ scene.add(sun);
 const material = new THREE.MeshStandardMaterial({ color: 0xc8c0b4, roughness: 0.7, metalness: 0.0,
                                                   side: THREE.DoubleSide });
 let mesh = null;
+// The material's shaders compile while the base packet is on its way, not after it.
+renderer.compile(new THREE.Mesh(new THREE.BufferGeometry().setAttribute('position',
+  new THREE.BufferAttribute(new Float32Array(9), 3)), material), camera);
 
 const anim = {
   numVertices: 0, numFrames: 0, frameRate: 30, positions: null, triangles: null,
@@ -313,8 +320,9 @@ async function start() {
   state.startMs = performance.now();
   setPhase('loading', 'fetching the base packet');
   try {
-    await mine.openBase();
+    await mine.openBase((t) => { state.baseInMs = t; });
     if (stream !== mine) return;
+    state.openMs = performance.now();
     onPayload(0);
     await mine.refine((c) => { if (stream === mine) onPayload(c); }, (r) => { if (stream === mine) onEnd(r); });
   } catch (e) {
@@ -436,6 +444,7 @@ wirePanel();
 (async () => {
   try {
     mod = await loadModule();
+    state.moduleMs = performance.now();
   } catch (e) {
     showError(`cannot load the WebAssembly decoder: ${e.message || e}`);
     return;

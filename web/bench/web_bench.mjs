@@ -1,0 +1,105 @@
+// The web viewer's figures (web/bench/run_web_bench.sh runs it): the WebAssembly decoder's time
+// for the whole cow stream in Chromium beside the native decoder's, the size of the .wasm and
+// .js, and the time from opening the page to the first coarse frame at 4.49 Mbit/s (the page's
+// own pacing, the decoder loaded from the browser's cache). A real nginx serves everything.
+// Usage: node web/bench/web_bench.mjs [--build build] [--runs 5] [--sequence pcow]
+import { spawn, spawnSync } from 'node:child_process';
+import { createRequire } from 'node:module';
+import fs from 'node:fs';
+import net from 'node:net';
+import os from 'node:os';
+import path from 'node:path';
+import zlib from 'node:zlib';
+
+const argv = process.argv.slice(2);
+const opt = (name, def) => { const i = argv.indexOf(`--${name}`); return i >= 0 ? argv[i + 1] : def; };
+const build = path.resolve(opt('build', 'build'));
+const runs = Number(opt('runs', '5'));
+const sequence = opt('sequence', 'pcow');
+const repo = path.resolve(path.dirname(new URL(import.meta.url).pathname), '..', '..');
+const site = path.join(build, 'web', 'site');
+const mocast = path.join(build, 'codec', 'cli', 'mocast');
+const chromiumPath = '/usr/bin/chromium';
+for (const [f, why] of [[path.join(site, 'mocast_decoder.wasm'), 'build the default target (needs emscripten)'],
+                        [mocast, 'build the mocast target'], [chromiumPath, 'scripts/setup.sh installs chromium']]) {
+  if (!fs.existsSync(f)) { console.error(`missing ${f}: ${why}`); process.exit(2); }
+}
+const playwright = createRequire(path.join(build, 'web', 'npm', 'package.json'))('playwright-core');
+
+function run(args) {
+  const r = spawnSync(args[0], args.slice(1), { encoding: 'utf8' });
+  if (r.status !== 0) throw new Error(`${args.join(' ')}: ${r.stderr}`);
+  return r.stdout;
+}
+const median = (xs) => { const s = [...xs].sort((a, b) => a - b); return s[Math.floor(s.length / 2)]; };
+
+// The sequence, unpacked into the build tree and encoded with the default options.
+const benchDir = path.join(build, 'web', 'bench');
+fs.mkdirSync(benchDir, { recursive: true });
+const objDir = path.join(build, 'test-data', sequence);
+if (!fs.existsSync(objDir)) {
+  fs.mkdirSync(path.join(build, 'test-data'), { recursive: true });
+  run(['tar', '-xJf', path.join(repo, '..', 'shared', 'data', 'obj-sequences', `${sequence}.tar.xz`), '-C', path.join(build, 'test-data')]);
+}
+const stream = path.join(benchDir, `${sequence}.mocast`);
+if (!fs.existsSync(stream)) run([mocast, 'encode', objDir, '-o', stream]);
+const streamBytes = fs.statSync(stream).size;
+
+// Native: `mocast decode` (decode_file: all chunks, bases, reconstruction), best of the runs.
+let native = Infinity;
+for (let r = 0; r < runs; ++r) {
+  const j = JSON.parse(run([mocast, 'decode', stream, '-o', path.join(benchDir, 'native.pc2'), '--force', '--json']));
+  native = Math.min(native, j.seconds * 1000);
+}
+
+const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'mocast-web-bench-'));
+fs.chmodSync(tmp, 0o755);
+const root = path.join(tmp, 'root');
+fs.cpSync(site, root, { recursive: true });
+fs.copyFileSync(stream, path.join(root, `${sequence}.mocast`));
+const port = await new Promise((resolve) => {
+  const s = net.createServer().listen(0, '127.0.0.1', () => { const p = s.address().port; s.close(() => resolve(p)); });
+});
+const nginx = spawn('/bin/sh', [path.join(repo, 'scripts', 'nginx_serve.sh'), root, path.join(tmp, 'work'), String(port)],
+                    { stdio: 'inherit' });
+const up = () => new Promise((r) => { const c = net.connect(port, '127.0.0.1', () => { c.end(); r(true); }); c.on('error', () => r(false)); });
+for (let i = 0; i < 200 && !(await up()); ++i) await new Promise((r) => setTimeout(r, 50));
+
+const browser = await playwright.chromium.launchPersistentContext(path.join(tmp, 'profile'), {
+  executablePath: chromiumPath, headless: true, viewport: { width: 640, height: 480 },
+  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+         '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+});
+const page = browser.pages()[0] || await browser.newPage();
+const base = `http://127.0.0.1:${port}/index.html?src=${sequence}.mocast`;
+try {
+  await page.goto(`${base}&target=1000`);
+  await page.waitForFunction(() => window.mocastViewer && window.mocastViewer.state.phase === 'stopped', null, { timeout: 60000 });
+  const wasm = await page.evaluate(async ([url, n]) => window.mocastViewer.benchDecode(url, n), [`${sequence}.mocast`, runs]);
+
+  // Page open -> first coarse frame at 4.49 Mbit/s; the first visit above filled the cache.
+  const first = [], complete = [], parts = [];
+  for (let r = 0; r < runs; ++r) {
+    await page.goto(`${base}&cap=4.49`);
+    await page.waitForFunction(() => window.mocastViewer && ['complete', 'error'].includes(window.mocastViewer.state.phase), null, { timeout: 120000 });
+    const s = await page.evaluate(() => window.mocastViewer.state);
+    if (s.phase !== 'complete') throw new Error(`page error: ${s.error}`);
+    first.push(s.firstFrameMs);
+    parts.push([s.moduleMs, s.baseInMs, s.openMs, s.firstFrameMs]);
+    complete.push(s.completeMs);
+  }
+  const js = fs.statSync(path.join(site, 'mocast_decoder.js')).size;
+  const wasmBytes = fs.statSync(path.join(site, 'mocast_decoder.wasm')).size;
+  const gz = (f) => zlib.gzipSync(fs.readFileSync(path.join(site, f)), { level: 9 }).length;
+  const load = os.loadavg().map((x) => x.toFixed(1)).join(' / ');
+  console.log(`web viewer figures (${sequence}, ${streamBytes} bytes, ${runs} runs; load average ${load} on ${os.cpus().length} cores)`);
+  console.log(`decode of the whole stream: wasm in chromium ${wasm.toFixed(1)} ms (best, single thread), native ${native.toFixed(1)} ms (best, mocast decode, ${os.cpus().length} threads): ${(wasm / native).toFixed(2)}x`);
+  console.log(`decoder size: mocast_decoder.wasm ${wasmBytes} B + mocast_decoder.js ${js} B = ${wasmBytes + js} B (gzip -9: ${gz('mocast_decoder.wasm') + gz('mocast_decoder.js')} B)`);
+  console.log(`page open -> first coarse frame at 4.49 Mbit/s: median ${median(first).toFixed(0)} ms (min ${Math.min(...first).toFixed(0)}, max ${Math.max(...first).toFixed(0)}); -> complete: median ${median(complete).toFixed(0)} ms`);
+  const m = (i) => median(parts.map((p) => p[i] - (i ? p[i - 1] : 0))).toFixed(0);
+  console.log(`  of which (medians, ms): page and decoder loaded ${m(0)}, header + index + base packet fetched ${m(1)}, base decoded ${m(2)}, reconstructed and drawn ${m(3)}`);
+} finally {
+  await browser.close();
+  nginx.kill('SIGTERM');
+  fs.rmSync(tmp, { recursive: true, force: true });
+}
