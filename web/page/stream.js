@@ -133,7 +133,14 @@ export class RangeStream {
     const started = now();
     let resp;
     try {
-      resp = await fetch(this.url, { headers: { Range: `bytes=${begin}-${end - 1}` }, cache: 'no-store' });
+      // The page's first request may already be under way (index.html starts it early).
+      const early = globalThis.mocastProbe;
+      if (early && early.url === this.url && begin === 0 && end === kIndexProbeBytes) {
+        globalThis.mocastProbe = null;
+        resp = await early.response;
+      } else {
+        resp = await fetch(this.url, { headers: { Range: `bytes=${begin}-${end - 1}` }, cache: 'no-store' });
+      }
     } catch (e) {
       throw new StreamError(`cannot fetch ${this.url}: ${e.message}`);
     }
