@@ -274,7 +274,7 @@ function onPayload(c) {
   if (c === 0 || anim.colorMode !== 'shaded') refreshColors();
   const kgTrue = original ? stream.dec.kgAgainst(original) : null;
   state.log.push({ chunk: c, bytes: stream.bytes, wireBytes: stream.wireBytes, kgReported: stream.dec.kgReported(c),
-                   kgTrue, ms: performance.now() });
+                   kgTrue, ms: performance.now(), k1: stream.k1, k2: stream.k2 });
   if (c === 0) {
     state.firstFrameMs = performance.now();
     drawFrame();
@@ -314,10 +314,17 @@ function settings() {
 async function start() {
   const src = params.get('src');
   if (!src) { showError('no stream given: open this page with ?src=URL of a .mocast file'); return; }
-  if (stream) stream.cancel();
+  // The previous stream's decoder is freed once its loop has returned (at once if it had).
+  if (stream) {
+    stream.cancel();
+    if (stream.finished) stream.dec.free();
+  }
+  anim.session = null;
+  anim.colors = null;
   const mine = new RangeStream(mod, new URL(src, location.href).href, settings());
   stream = mine;
   state.startMs = performance.now();
+  state.log = [];  // per run of the stream: a restart (new k1/k2) starts a new log
   setPhase('loading', 'fetching the base packet');
   try {
     await mine.openBase((t) => { state.baseInMs = t; });
@@ -327,6 +334,9 @@ async function start() {
     await mine.refine((c) => { if (stream === mine) onPayload(c); }, (r) => { if (stream === mine) onEnd(r); });
   } catch (e) {
     if (stream === mine) showError(e instanceof StreamError ? e.message : `unexpected error: ${e.message || e}`);
+  } finally {
+    if (stream === mine) mine.finished = true;
+    else mine.dec.free();
   }
 }
 

@@ -205,9 +205,19 @@ try {
   // Frame skipping over ranges (chunk headers, then only the lanes received), at a 1 Mbit/s
   // cap paced by the page: the KG of every prefix equals the native decode with the same k1/k2,
   // and the bytes took at least the time the cap allows.
-  await page.goto(`${base}index.html?src=sample.mocast&ref=original.pc2&k1=2&k2=4&cap=1`);
-  phase = await waitPhase(['complete', 'error']);
-  check(phase === 'complete', 'k1/k2 2/4 at 1 Mbit/s: complete', phase);
+  // Set in the panel after the base is shown: each change restarts from the base packet.
+  await page.goto(`${base}index.html?src=sample.mocast&ref=original.pc2&cap=1`);
+  await page.waitForFunction(() => window.mocastViewer && window.mocastViewer.state.log.length > 0, null, { timeout: 60_000 });
+  for (const [id, value] of [['#c-k1', '2'], ['#c-k2', '4']]) {
+    await page.fill(id, value);
+    await page.dispatchEvent(id, 'change');
+  }
+  await page.waitForFunction(() => {
+    const s = window.mocastViewer.state;
+    return s.phase === 'error' || (s.phase === 'complete' && s.log.length > 0 && s.log[0].k1 === 2 && s.log[0].k2 === 4);
+  }, null, { timeout: 60_000 });
+  phase = await page.evaluate(() => window.mocastViewer.state.phase);
+  check(phase === 'complete', 'k1/k2 2/4 set in the panel at 1 Mbit/s: restarted and complete', phase);
   const skipped = await page.evaluate(() => window.mocastViewer.state);
   for (const e of skipped.log) {
     const pc2 = path.join(tmp, `skip${e.chunk}.pc2`);
