@@ -86,8 +86,9 @@ def fd_limit_for(n):
             resource.setrlimit(resource.RLIMIT_NOFILE, (n, n))
             return n, n
         except (ValueError, OSError):
-            print(f"load_bench: {n} sessions need ulimit -n {n}, but the hard limit is {hard}; run as root or "
-                  f"raise it (ulimit -Hn {n})", file=sys.stderr)
+            print(f"load_bench: {n} sessions need ulimit -n {n}, but the hard limit is {hard} and this process may "
+                  f"not raise it (that takes root with CAP_SYS_RESOURCE: ulimit -Hn {n}); at most {hard - FD_RESERVE} "
+                  f"sessions here", file=sys.stderr)
             sys.exit(2)
     resource.setrlimit(resource.RLIMIT_NOFILE, (n, hard))
     return n, hard
@@ -237,16 +238,24 @@ def print_limits(res, args, hard_fds):
     per_session_kib = max(1.0, (res["server_peak_rss_kib"] - res["server_idle_rss_kib"]) / max(1, n))
     cores = res["server_cpu_s"] / res["server_wall_s"] if res["server_wall_s"] > 0 else 0
     cpu_per_session = cores / max(1, n)
+    # The server can have the machine's cores less what the generator needs beside it.
+    generator_cores = res["generator_cpu_s"] / res["seconds"] if res["seconds"] > 0 else 0
+    server_cores = max(0.1, min(args.threads, (os.cpu_count() or 1) - generator_cores))
     by_fd = hard_fds - FD_RESERVE
     by_mem = int(mem_available_kib() / per_session_kib)
-    by_cpu = int(args.threads / cpu_per_session) if cpu_per_session > 0 else 0
+    by_cpu = int(server_cores / cpu_per_session) if cpu_per_session > 0 else 0
     limits = sorted([(by_fd, "file descriptors"), (by_mem, "memory"), (by_cpu, "CPU")])
     print(f"limits on this machine  fds: {by_fd} sessions (ulimit -n hard {hard_fds}, one descriptor per session "
           f"each side); memory: ~{by_mem} ({per_session_kib:.0f} KiB server RSS per session, "
           f"{mem_available_kib() / 1048576:.1f} GiB available); CPU: ~{by_cpu} ({100 * cpu_per_session * 1000:.2f} % "
-          f"of a core per 1000 sessions, {args.threads} io threads; extrapolated, the machine is shared with "
-          f"the generator)")
+          f"of a core per 1000 sessions, {server_cores:.1f} cores left beside the generator; extrapolated from "
+          f"this step, as if the machine were not shared)")
     print(f"first limit             {limits[0][1]}, at about {limits[0][0]} sessions")
+    run, wait = res["sched"].get("server", (0.0, 0.0))
+    if not res["meets"] and run + wait > 0 and wait / (run + wait) >= 0.5:
+        print(f"why this step missed    CPU: the server's threads waited for a CPU {100 * wait / (run + wait):.0f} % of "
+              f"the time they were runnable (load average {res['load'][1]:.1f} on {os.cpu_count()} cores): the "
+              f"machine's other processes, not descriptors or memory")
 
 
 def main():

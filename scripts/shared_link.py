@@ -202,7 +202,9 @@ def main():
                   f"{summary([c['kg_ms'] for c in clients]):>22}{summary(mbps, 2):>22}"
                   f"{jain:>7.3f}{total:>11.2f}{drops:>7}")
     print("(base in: the base packet's last byte read; first frame: base packet in, decoded and reconstructed;")
-    print(" times from each session's Subscribe; Mbit/s: payload bytes over the session's time to its last payload;")
+    print(" link sessions are timed from their Subscribe on an open connection, viewers from mocast-fetch's start")
+    print(" (connect, Hello/Welcome and Subscribe: 3 round trips more); Mbit/s: payload bytes over that time to the")
+    print(" last payload;")
     print(" sum: all payload over the longest time)")
     print(f"wrote {csv_path}")
 

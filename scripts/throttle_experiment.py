@@ -155,7 +155,8 @@ class Experiment:
                     print(f"{name:<16}{'paper':<14}{'':>7}" + "".join(f"{v:>7}" for v in PAPER[name][1]))
         print("(in = the base packet's last byte arrived; base = it is in, decoded and reconstructed (GFT bases")
         print(" rebuilt); +x% = added time until x % more of the coefficients are in and decoded; Mbit/s = payload")
-        print(" bytes over the time to the last one; times from Subscribe, connection set-up excluded)")
+        print(" bytes over the time to the last one; times from mocast-fetch's start on a fresh connection: TCP's")
+        print(" handshake, Hello/Welcome and Subscribe, 3 round trips, come before the first byte of the base)")
 
     def write_csv(self):
         for link, rows in self.csv_rows.items():
