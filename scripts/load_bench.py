@@ -18,7 +18,7 @@ count that misses the targets, and why.
 Usage: /usr/bin/python3 scripts/load_bench.py [--build DIR] [--clients 200] [--seconds 15]
        [--bandwidth 1M] [--spread 0.5] [--threads 2] [--generator-threads 1] [--sources 0]
        [--ladder N,N,...] [--name sample] [inputs...]
-The C10k run:  scripts/load_bench.py --clients 10000 --seconds 40 --bandwidth 100k
+The C10k run (README):  scripts/load_bench.py --ladder 2500,5000,10000 --seconds 30 --bandwidth 32k
 """
 import argparse
 import json

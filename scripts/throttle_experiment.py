@@ -187,7 +187,7 @@ class Experiment:
                     ax.step(t, kg, where="post", marker="o", markersize=3, linestyle="--" if dashed else "-",
                             label=f"{label}, {rate}bit/s")
                 ax.set_yscale("log")
-                ax.set_xlabel("time since subscribe (ms)")
+                ax.set_xlabel("time since mocast-fetch started (ms; connect, handshake and Subscribe included)")
                 ax.set_ylabel("KG error after the chunk (%)")
                 title = "app-level throttle (loopback)" if link == "app" else "tbf-shaped link (app-level dashed)"
                 ax.set_title(f"{name}: {title}")
