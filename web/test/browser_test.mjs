@@ -9,8 +9,8 @@
 //    (the native decode's positions shown in the same page and camera) than the base one,
 //  - export a GLB that three.js's GLTFLoader loads with every frame's positions (and load the
 //    CLI's `mocast decode -o x.glb` likewise),
-//  - show an error message for a missing file (404), a file that is not a mocast stream and a
-//    corrupt chunk.
+//  - show an error message for a missing file (404), a file that is not a mocast stream, a
+//    truncated file and a corrupt chunk.
 // Exit 0 passed, 1 failed, 77 skipped (chromium, the site or playwright-core missing: printed).
 import { spawn, spawnSync, execFileSync } from 'node:child_process';
 import { createRequire } from 'node:module';
@@ -90,6 +90,7 @@ const chunks = info.sections.filter((s) => s.type === 'CHNK');
 const lastChunk = chunks[chunks.length - 1];
 bytes[lastChunk.offset + Math.floor(lastChunk.length / 2)] ^= 0x5a;
 fs.writeFileSync(path.join(root, 'corrupt.mocast'), bytes);
+fs.writeFileSync(path.join(root, 'truncated.mocast'), fs.readFileSync(path.join(root, 'sample.mocast')).subarray(0, lastChunk.offset + 10));
 
 const port = await freePort();
 const nginx = spawn('/bin/sh', [path.join(scripts, 'nginx_serve.sh'), root, path.join(tmp, 'work'), String(port)],
@@ -235,6 +236,7 @@ try {
 
   // Errors are shown on the page.
   for (const [src, expect] of [['missing.mocast', /404/], ['notmocast.mocast', /not a mocast stream/],
+                                 ['truncated.mocast', /truncated/],
                                  ['corrupt.mocast', /chunk|CRC|corrupt/i]]) {
     await page.goto(`${base}index.html?src=${src}`);
     phase = await waitPhase(['error', 'complete']);
