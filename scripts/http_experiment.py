@@ -28,6 +28,7 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
+import netlab  # noqa: E402
 import throttle_experiment as te  # noqa: E402  (encoding cache, server start/stop)
 
 REPO = os.path.dirname(HERE)
@@ -120,11 +121,7 @@ def main():
     ap.add_argument("--runs", type=int, default=3)
     args = ap.parse_args()
     build = os.path.abspath(args.build)
-    server_bin = os.path.join(build, "server", "mocast-server")
-    fetch_bin = os.path.join(build, "client", "mocast-fetch")
-    for b in (server_bin, fetch_bin):
-        if not os.path.exists(b):
-            raise SystemExit(f"missing {b}: build the mocast-server and mocast-fetch targets first")
+    server_bin, fetch_bin = netlab.binaries(build)
     names = args.sequences.split(",")
     files = te.encoded_files(build, server_bin, names)
     out = os.path.join(build, "experiments")
