@@ -120,8 +120,10 @@ class Sampler:
             n += 1
             if n % 25 == 0:
                 if self.generator:
+                    # Once the generator exits its threads' counters are gone: keep the last
+                    # reading taken while it ran (they only grow).
                     latest = sched_seconds(self.generator[0])
-                    if latest:
+                    if latest and latest[0] >= self.generator[2][0]:
                         self.generator[2] = latest
                 try:
                     self.peak_rss = max(self.peak_rss, status_kib(self.pid, "VmRSS"))
