@@ -4,6 +4,7 @@
 
 #include "client/http_stream.h"
 #include "client/resuming_stream.h"
+#include "common/limits.h"
 
 namespace mocast::client {
 
@@ -56,6 +57,9 @@ StatusOr<FetchResult> fetch(const FetchOptions& options) {
       if (result.decoder.is_open()) return make_error(ErrorCode::kInvalid, "a second base packet arrived");
       MOCAST_RETURN_IF_ERROR(
           result.decoder.open(event.payload.data(), event.payload.size(), decoder_options).with_context("base packet"));
+      // The limits of every reader (common/limits.h), before reconstruct() allocates positions.
+      MOCAST_RETURN_IF_ERROR(check_animation_size(result.decoder.header().num_vertices,
+                                                  result.decoder.header().num_frames, InputLimits{}, "base packet"));
       arrival.significant_fraction = result.decoder.rd_table()[0].significant_fraction;
     } else {
       if (!result.decoder.is_open() || event.chunk_index != result.decoder.chunks_received()) {

@@ -4,8 +4,9 @@
 // compares it with the original on request.
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
+#include <optional>
+#include <sstream>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -13,9 +14,11 @@
 #include "client/fetch.h"
 #include "client/http_stream.h"
 #include "codec/input.h"
+#include "common/atomic_file.h"
 #include "common/io.h"
 #include "common/metrics.h"
 #include "common/rate.h"
+#include "common/main_guard.h"
 
 namespace {
 
@@ -34,7 +37,7 @@ int exit_code(const mocast::Status& s) { return s.code() == mocast::ErrorCode::k
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int main_body(int argc, char** argv) {
   using namespace mocast;
   CLI::App app{"mocast-fetch: receive a mesh animation progressively from a mocast-server (host:port name)\n"
                "or a .mocast file on any web server by range requests (http://host[:port]/path/name.mocast)"};
@@ -50,7 +53,7 @@ int main(int argc, char** argv) {
   app.add_option("--k2", options.settings.k2, "Frame skipping of steady segments")->check(CLI::Range(1, 1 << 16));
   app.add_option("--bandwidth", bandwidth, "Bandwidth cap in bits/s, suffixes k/M/G (e.g. 4.49M)");
   app.add_option("--out", out, "Write the reconstruction: a folder of OBJ frames, or a .pc2 file");
-  app.add_flag("-f,--force", force, "Overwrite --out");
+  app.add_flag("-f,--force", force, "Overwrite --out and --log");
   app.add_option("--log", log_path, "CSV of payload arrivals");
   app.add_option("--original", original, "The original animation, for the true KG error");
   app.add_option("--retries", options.max_reconnects, "Reconnect attempts after a dropped connection")
@@ -118,20 +121,33 @@ int main(int argc, char** argv) {
   }
   options.name = name;
 
-  std::ofstream csv;
+  // The log goes to a temporary file beside it, renamed into place when the fetch ends (also
+  // when it failed): never over an existing file without --force, never a fragment.
+  std::optional<AtomicFile> csv;
+  Status csv_status;
   if (!log_path.empty()) {
-    csv.open(log_path);
-    if (!csv) {
-      std::cerr << "mocast-fetch: cannot write " << log_path << "\n";
+    StatusOr<AtomicFile> created = AtomicFile::create(log_path, force);
+    if (!created.ok()) {
+      std::cerr << "mocast-fetch: --log: " << created.status().to_string() << "\n";
       return 2;
     }
-    csv << "chunk,arrival_ms,decoded_ms,bytes,kg_reported,significant_fraction,connection\n";
+    csv.emplace(std::move(created).value());
+    csv_status = csv->write("chunk,arrival_ms,decoded_ms,bytes,kg_reported,significant_fraction,connection\n");
   }
+  const auto finish_log = [&]() -> bool {
+    if (!csv) return true;
+    if (csv_status.ok()) csv_status = csv->commit();
+    csv.reset();
+    if (csv_status.ok()) return true;
+    std::cerr << "mocast-fetch: --log: " << csv_status.to_string() << "\n";
+    return false;
+  };
   options.on_payload = [&](const client::ChunkArrival& a, ProgressiveDecoder&) {
-    if (csv) {
-      csv << a.index << ',' << a.arrival_ms << ',' << a.decoded_ms << ',' << a.bytes << ',' << a.kg_reported << ','
-          << a.significant_fraction << ',' << a.connection << '\n';
-      csv.flush();
+    if (csv && csv_status.ok()) {
+      std::ostringstream line;
+      line << a.index << ',' << a.arrival_ms << ',' << a.decoded_ms << ',' << a.bytes << ',' << a.kg_reported << ','
+           << a.significant_fraction << ',' << a.connection << '\n';
+      csv_status = csv->write(line.str());
     }
     if (!quiet && !json) {
       std::printf("%s %3u  t=%9.1f ms  decoded=%9.1f ms  bytes=%10llu  kg=%.4f%%%s\n", a.index == 0 ? "base " : "chunk",
@@ -142,10 +158,12 @@ int main(int argc, char** argv) {
   };
 
   StatusOr<client::FetchResult> fetched = client::fetch(options);
+  const bool log_ok = finish_log();
   if (!fetched.ok()) {
     std::cerr << "mocast-fetch: " << fetched.status().message() << "\n";
     return 2;
   }
+  if (!log_ok) return 2;
   client::FetchResult& r = *fetched;
   double true_kg = -1;
   if (r.decoder.is_open() && (!out.empty() || !original.empty())) {
@@ -193,4 +211,8 @@ int main(int argc, char** argv) {
     std::printf("\n");
   }
   return 0;
+}
+
+int main(int argc, char** argv) {
+  return mocast::run_guarded("mocast-fetch", [&] { return main_body(argc, argv); });
 }

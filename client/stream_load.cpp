@@ -19,11 +19,12 @@
 #include "client/chunk_stream.h"
 #include "client/http_stream.h"
 #include "common/rate.h"
+#include "common/main_guard.h"
 
 using namespace mocast;
 using Clock = std::chrono::steady_clock;
 
-int main(int argc, char** argv) {
+static int main_body(int argc, char** argv) {
   CLI::App app{"mocast-stream-load: concurrent streaming clients over HTTP ranges or the mocast protocol"};
   std::string url, host = "127.0.0.1", name = "sample", rate_text = "1M";
   uint16_t port = 0;
@@ -113,4 +114,8 @@ int main(int argc, char** argv) {
               (unsigned long long)header_bytes.load());
   if (!first_failure.empty()) std::printf("first failure           %s\n", first_failure.c_str());
   return failed == 0 ? 0 : 2;
+}
+
+int main(int argc, char** argv) {
+  return mocast::run_guarded("mocast-stream-load", [&] { return main_body(argc, argv); });
 }

@@ -8,6 +8,7 @@
 
 #include "codec/decoder.h"
 #include "codec/format_version.h"
+#include "codec/stream_description.h"
 #include "common/sample.h"
 
 namespace mocast {
@@ -34,6 +35,7 @@ StatusOr<Animation> load_animation(const std::string& path, const ReadOptions& o
   }
   if (is_mocast_file(path)) {
     MOCAST_ASSIGN_OR_RETURN(const std::vector<uint8_t> bytes, read_file_bytes(path));
+    MOCAST_RETURN_IF_ERROR(check_stream_size(bytes.data(), bytes.size(), options.limits, path));
     StatusOr<Animation> decoded = decode_file(bytes);
     if (!decoded.ok()) return decoded.status().with_context(path);
     return decoded;
@@ -41,7 +43,15 @@ StatusOr<Animation> load_animation(const std::string& path, const ReadOptions& o
   return read_animation(path, options);
 }
 
+Status check_stream_size(const uint8_t* data, size_t size, const InputLimits& limits, const std::string& label) {
+  StatusOr<StreamDescription> description = describe_stream(data, size);
+  if (!description.ok()) return description.status().with_context(label);
+  return check_animation_size(description->header.num_vertices, description->header.num_frames, limits, label);
+}
+
 bool is_mocast_file(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return false;
   std::ifstream in(path, std::ios::binary);
   char magic[sizeof(kContainerMagic)] = {};
   in.read(magic, sizeof(magic));

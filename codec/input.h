@@ -17,8 +17,14 @@ bool is_sample_path(const std::string& path);
 // Reads `path` as described above.
 StatusOr<Animation> load_animation(const std::string& path, const ReadOptions& options = {});
 
-// True when the file starts with the .mocast magic.
+// True when the file is a regular file and starts with the .mocast magic (a FIFO is never
+// opened: that would block).
 bool is_mocast_file(const std::string& path);
+
+// kLimit when the stream in `data` declares more frames or positions than `limits` allow
+// (from its header, before anything of that size is decoded); errors of describe_stream
+// otherwise. `label` prefixes the message.
+Status check_stream_size(const uint8_t* data, size_t size, const InputLimits& limits, const std::string& label);
 
 // Bytes of a file, or the summed bytes of the files in a folder; 0 for "sample:".
 uint64_t input_bytes(const std::string& path);

@@ -45,6 +45,8 @@ AnimationFormat format_by_extension(const std::string& ext) {
 
 // The format named by the first bytes of a file, for files whose extension says nothing.
 AnimationFormat format_by_magic(const std::string& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return AnimationFormat::kUnknown;  // a FIFO would block fopen
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(path.c_str(), "rb"), &std::fclose);
   if (!file) return AnimationFormat::kUnknown;
   char magic[12] = {};
@@ -70,6 +72,13 @@ AnimationFormat detect_format(const std::string& path) {
 }
 
 StatusOr<Animation> read_animation(const std::string& path, const ReadOptions& options) {
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  const bool pattern = fs::path(path).filename().string().find_first_of("*?") != std::string::npos;
+  if (!pattern && !fs::exists(status)) return make_error(ErrorCode::kIo, "no such file or folder " + path);
+  if (!pattern && !fs::is_directory(status) && !fs::is_regular_file(status)) {
+    return make_error(ErrorCode::kIo, path + " is not a regular file (a FIFO, socket or device)");
+  }
   switch (detect_format(path)) {
     case AnimationFormat::kObjSequence: return formats::read_obj_sequence(path, options);
     case AnimationFormat::kMd2: return formats::read_md2(path, options);
@@ -81,8 +90,6 @@ StatusOr<Animation> read_animation(const std::string& path, const ReadOptions& o
                         path + " is an encoded mocast file: decode it with the codec");
     case AnimationFormat::kUnknown: break;
   }
-  std::error_code ec;
-  if (!fs::exists(path, ec)) return make_error(ErrorCode::kIo, "no such file or folder " + path);
   return make_error(ErrorCode::kUnsupported,
                     path + ": unknown format (expected a folder of .obj frames, .md2, .md3, "
                            ".gltf, .glb or .pc2)");

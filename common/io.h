@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "common/animation.h"
+#include "common/limits.h"
 #include "common/status.h"
 
 namespace mocast {
@@ -40,6 +41,9 @@ struct ReadOptions {
   std::string connectivity_obj;
   // PC2 and OBJ carry no frame rate: this one is used.
   float default_frame_rate = 30.0f;
+  // Frames, bytes of positions and JSON depth a file may ask for (common/limits.h), checked
+  // before anything of that size is allocated.
+  InputLimits limits;
 };
 
 // Reads any supported format (kMocast excluded). The result passes validate().
@@ -71,8 +75,8 @@ Status write_mdd(const Animation& anim, const std::string& path, const WriteOpti
 // USDA (common/formats/usda.h): one Mesh prim, points.timeSamples one per frame.
 Status write_usda(const Animation& anim, const std::string& path, const WriteOptions& options = {});
 
-// The whole content of a file. kIo naming the path when it is missing, a folder, or cannot be
-// read.
+// The whole content of a file. kIo naming the path when it is missing, is not a regular file
+// (a folder, a FIFO, a device: reading those could block or never end), or cannot be read.
 StatusOr<std::vector<uint8_t>> read_file_bytes(const std::string& path);
 
 }  // namespace mocast

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cassert>
+#include <exception>
 #include <limits>
 
 namespace mocast {
@@ -18,6 +19,7 @@ struct ThreadPool::Loop {
   std::condition_variable finished_cv;
   size_t finished = 0;              // items done (under mutex)
   size_t claimed_limit = std::numeric_limits<size_t>::max();  // set when abandoned (under mutex)
+  std::exception_ptr error;         // the first exception a range threw (under mutex)
 
   // Claims and runs ranges until none is left.
   void work(int slot) {
@@ -25,8 +27,16 @@ struct ThreadPool::Loop {
       const size_t begin = next.fetch_add(grain);
       if (begin >= n) return;
       const size_t end = std::min(n, begin + grain);
-      fn(begin, end, slot);
+      std::exception_ptr thrown;
+      try {
+        fn(begin, end, slot);
+      } catch (...) {
+        // Kept for wait() to rethrow on the caller's thread: an exception (bad_alloc) escaping
+        // a worker thread would end the process with std::terminate.
+        thrown = std::current_exception();
+      }
       std::lock_guard<std::mutex> lock(mutex);
+      if (thrown && !error) error = thrown;
       finished += end - begin;
       if (finished >= std::min(n, claimed_limit)) finished_cv.notify_all();
     }
@@ -116,7 +126,13 @@ void ParallelJob::wait() {
   if (!loop_) return;
   loop_->work(0);
   loop_->wait_finished();
+  std::exception_ptr error;
+  {
+    std::lock_guard<std::mutex> lock(loop_->mutex);
+    error = loop_->error;
+  }
   loop_.reset();
+  if (error) std::rethrow_exception(error);
 }
 
 void ParallelJob::abandon() {

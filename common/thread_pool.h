@@ -84,7 +84,8 @@ class ParallelJob {
   ~ParallelJob();
 
   // The calling thread works on the remaining ranges (as slot 0), then waits for the others.
-  // Once; a default-constructed job returns at once.
+  // Once; a default-constructed job returns at once. The first exception a range threw (on
+  // any thread) is rethrown here, after every range has finished; an abandoned job drops it.
   void wait();
 
  private:

@@ -34,6 +34,11 @@ if(TARGET test_streaming AND TARGET mocast_server_lib AND TARGET mocast_client_l
   target_link_libraries(test_streaming PRIVATE mocast_server_lib mocast_client_lib)
 endif()
 
+# The hostile-input tests also run the `mocast` program (exit codes, out of memory, a full disk).
+if(TARGET test_hostile AND TARGET mocast)
+  add_dependencies(test_hostile mocast)
+endif()
+
 # The decoder-only library on its own (tests/decoder_only_test.cpp): linked with nothing from
 # the encoder side, so it fails to link if decoding ever needs it.
 add_executable(test_decoder_only decoder_only_test.cpp $<TARGET_OBJECTS:mocast_catch_main>)

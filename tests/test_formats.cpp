@@ -15,6 +15,7 @@
 #include "common/formats/md3.h"
 #include "common/formats/obj_sequence.h"
 #include "common/io.h"
+#include "tests/gltf_fixtures.h"
 
 namespace fs = std::filesystem;
 using namespace mocast;
@@ -319,21 +320,6 @@ TEST_CASE("formats: glTF morph animations: counts, frame rule and exact key pose
 
 namespace {
 
-std::string base64(const std::vector<uint8_t>& data) {
-  static const char* alphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  for (size_t i = 0; i < data.size(); i += 3) {
-    uint32_t n = uint32_t(data[i]) << 16;
-    if (i + 1 < data.size()) n |= uint32_t(data[i + 1]) << 8;
-    if (i + 2 < data.size()) n |= data[i + 2];
-    out += alphabet[(n >> 18) & 63];
-    out += alphabet[(n >> 12) & 63];
-    out += i + 1 < data.size() ? alphabet[(n >> 6) & 63] : '=';
-    out += i + 2 < data.size() ? alphabet[n & 63] : '=';
-  }
-  return out;
-}
-
 // One triangle with two targets (+x and +y) and keys at t = 0, 1, 2 with weights
 // (0,0) (1,0) (0,1): a hand-checkable weights animation.
 std::string tiny_morph_gltf(const std::string& interpolation, bool with_animation) {
@@ -347,7 +333,7 @@ std::string tiny_morph_gltf(const std::string& interpolation, bool with_animatio
   nlohmann::json j;
   j["asset"] = {{"version", "2.0"}};
   j["buffers"] = {{{"byteLength", bytes.size()},
-                   {"uri", "data:application/octet-stream;base64," + base64(bytes)}}};
+                   {"uri", "data:application/octet-stream;base64," + test::base64(bytes)}}};
   j["bufferViews"] = {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 108}},
                       {{"buffer", 0}, {"byteOffset", 108}, {"byteLength", 36}}};
   auto vec3 = [](int offset) {

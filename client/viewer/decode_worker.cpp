@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "client/viewer/camera.h"
+#include "common/limits.h"
 
 namespace mocast::viewer {
 
@@ -108,6 +109,10 @@ void DecodeWorker::run() {
         options.restore_vertex_order = false;
         ProgressiveDecoder fresh;
         Status s = fresh.open(job.payload.data(), job.payload.size(), options);
+        // The limits of every reader (common/limits.h), before reconstruct() allocates positions.
+        if (s.ok()) {
+          s = check_animation_size(fresh.header().num_vertices, fresh.header().num_frames, InputLimits{}, "stream");
+        }
         ++stream_;
         if (!s.ok()) {
           failed_ = true;

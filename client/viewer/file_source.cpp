@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "codec/decoder.h"
+#include "common/limits.h"
 #include "common/timer.h"
 
 namespace mocast::viewer {
@@ -17,6 +18,9 @@ StatusOr<std::unique_ptr<FileSource>> FileSource::open(std::vector<uint8_t> file
   // that ends inside it); a file cut inside a refinement chunk is still a valid, coarser stream.
   StatusOr<StreamDescription> description = describe_stream(file.data(), file.size());
   if (!description.ok()) return description.status().with_context(s->label_);
+  // The limits of every reader (common/limits.h), before the decoder allocates the positions.
+  MOCAST_RETURN_IF_ERROR(check_animation_size(description->header.num_vertices, description->header.num_frames,
+                                              InputLimits{}, s->label_));
   s->index_ = std::move(description->index);
   s->header_ = std::move(description->header);
   s->rd_ = std::move(description->rd_table);

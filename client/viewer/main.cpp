@@ -21,6 +21,7 @@
 #include "client/viewer/window.h"
 #include "codec/input.h"
 #include "common/rate.h"
+#include "common/main_guard.h"
 
 namespace {
 
@@ -31,7 +32,7 @@ int fail(const std::string& message, int code) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int main_body(int argc, char** argv) {
   using namespace mocast;
   using namespace mocast::viewer;
   CLI::App cli{"mocast-view: watch a mesh animation refine as bits arrive.\n"
@@ -158,4 +159,8 @@ int main(int argc, char** argv) {
                 st.chunks_decoded, st.chunk_count, (unsigned long long)st.stream_bytes, st.bpvf, st.kg_reported);
   }
   return 0;
+}
+
+int main(int argc, char** argv) {
+  return mocast::run_guarded("mocast-view", [&] { return main_body(argc, argv); });
 }

@@ -23,6 +23,16 @@ inline int report_error(const std::string& command, const Status& status) {
   return status.code() == ErrorCode::kUsage ? kExitUsage : kExitData;
 }
 
+// --max-frames and --max-memory: raise (or lower) what an input may ask for (common/limits.h).
+inline void add_limit_options(CLI::App* command, InputLimits& limits) {
+  command->add_option("--max-frames", limits.max_frames, "Refuse inputs of more frames than this")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  command
+      ->add_option("--max-memory", limits.max_position_bytes,
+                   "Refuse inputs whose positions (N x F x 12 bytes) need more than this (suffixes KiB, MiB, GiB)")
+      ->capture_default_str()->transform(CLI::AsSizeValue(false));
+}
+
 // The input options every reading subcommand takes: --fps (glTF bake rate, and the rate given
 // to OBJ and PC2 input, which carry none), --md3-surface, --connectivity (faces of a .pc2).
 inline void add_read_options(CLI::App* command, ReadOptions& read) {
@@ -33,6 +43,7 @@ inline void add_read_options(CLI::App* command, ReadOptions& read) {
       ->check(CLI::Range(0.001, 10000.0));
   command->add_option("--md3-surface", read.md3_surface, "MD3 surface to take (-1 merges all)");
   command->add_option("--connectivity", read.connectivity_obj, "OBJ giving the faces of a .pc2");
+  add_limit_options(command, read.limits);
 }
 
 // A subcommand registers its options on `app` and sets `run`, called after parsing.

@@ -4,14 +4,15 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "codec/analysis.h"
 #include "codec/cli/commands.h"
 #include "codec/input.h"
+#include "common/atomic_file.h"
 
 namespace mocast::cli {
 namespace {
@@ -66,11 +67,10 @@ std::array<int, 3> segment_color(uint32_t s) {
 }
 
 // ASCII PLY of the first frame of cluster 0, vertices coloured by their segment in cluster 0.
-Status write_segment_ply(const Animation& anim, const AnalysisResult& r, const std::string& path) {
+Status write_segment_ply(const Animation& anim, const AnalysisResult& r, const std::string& path, bool force) {
   const Cluster& c = r.clusters.front();
   const uint32_t frame = c.frames.front();
-  std::ofstream out(path);
-  if (!out) return make_error(ErrorCode::kIo, "cannot open " + path + " for writing");
+  std::ostringstream out;
   out << "ply\nformat ascii 1.0\ncomment mocast analyze: frame " << frame
       << ", colours = segments of cluster 0\nelement vertex " << anim.num_vertices
       << "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\n"
@@ -88,14 +88,12 @@ Status write_segment_ply(const Animation& anim, const AnalysisResult& r, const s
     out << "3 " << anim.triangles[3 * t] << " " << anim.triangles[3 * t + 1] << " "
         << anim.triangles[3 * t + 2] << "\n";
   }
-  out.close();
-  if (!out) return make_error(ErrorCode::kIo, "error writing " + path);
-  return {};
+  const std::string text = out.str();
+  return write_file_atomically(path, text.data(), text.size(), force);
 }
 
-Status write_curve_csv(const AnalysisResult& r, const std::string& path) {
-  std::ofstream out(path);
-  if (!out) return make_error(ErrorCode::kIo, "cannot open " + path + " for writing");
+Status write_curve_csv(const AnalysisResult& r, const std::string& path, bool force) {
+  std::ostringstream out;
   out << "frame,strength,cluster\n";
   char line[96];
   for (size_t j = 0; j < r.features.curve.size(); ++j) {
@@ -103,9 +101,8 @@ Status write_curve_csv(const AnalysisResult& r, const std::string& path) {
                   r.cluster_of_frame[j]);
     out << line;
   }
-  out.close();
-  if (!out) return make_error(ErrorCode::kIo, "error writing " + path);
-  return {};
+  const std::string text = out.str();
+  return write_file_atomically(path, text.data(), text.size(), force);
 }
 
 int run_analyze(const AnalyzeOptions& opts) {
@@ -122,10 +119,10 @@ int run_analyze(const AnalyzeOptions& opts) {
   if (!result.ok()) return report_error(cmd, result.status());
   const AnalysisResult& r = *result;
   if (!opts.colors.empty()) {
-    if (Status s = write_segment_ply(*anim, r, opts.colors); !s.ok()) return report_error(cmd, s);
+    if (Status s = write_segment_ply(*anim, r, opts.colors, opts.force); !s.ok()) return report_error(cmd, s);
   }
   if (!opts.curve.empty()) {
-    if (Status s = write_curve_csv(r, opts.curve); !s.ok()) return report_error(cmd, s);
+    if (Status s = write_curve_csv(r, opts.curve, opts.force); !s.ok()) return report_error(cmd, s);
   }
 
   size_t total_segments = 0;

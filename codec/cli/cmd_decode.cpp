@@ -19,11 +19,15 @@ struct DecodeCliOptions {
   uint32_t k1 = 1, k2 = 1;
   bool force = false;
   bool json = false;
+  InputLimits limits;
 };
 
 int run_decode(const DecodeCliOptions& opts) {
   auto file = read_file_bytes(opts.input);
   if (!file.ok()) return report_error("decode", file.status());
+  if (Status s = check_stream_size(file->data(), file->size(), opts.limits, opts.input); !s.ok()) {
+    return report_error("decode", s);
+  }
   DecodeLimits limits;
   limits.max_chunks = opts.chunks < 0 ? 0 : uint32_t(opts.chunks) + 1;
   limits.max_bytes = opts.bytes;
@@ -73,6 +77,7 @@ void add_decode_command(CLI::App& parent, CommandRunner& run) {
   sub->add_option("--k1", opts->k1, "Keep every k1-th frame of gentle segments")->check(CLI::Range(1, 65535));
   sub->add_option("--k2", opts->k2, "Keep every k2-th frame of steady segments")->check(CLI::Range(1, 65535));
   sub->add_flag("-f,--force", opts->force, "Overwrite the output");
+  add_limit_options(sub, opts->limits);
   sub->add_flag("--json", opts->json, "Machine-readable summary");
   sub->callback([&run, opts] { run = [opts] { return run_decode(*opts); }; });
 }

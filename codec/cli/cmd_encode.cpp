@@ -4,12 +4,12 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 
 #include "codec/cli/commands.h"
 #include "codec/input.h"
 #include "codec/encoder.h"
+#include "common/atomic_file.h"
 
 namespace mocast::cli {
 namespace {
@@ -52,15 +52,10 @@ int run_encode(EncodeCliOptions opts) {
   auto encoded = encode_animation(*anim, opts.encode, &report);
   if (isatty(2)) std::fprintf(stderr, "\r%60s\r", "");
   if (!encoded.ok()) return report_error("encode", encoded.status());
-  // Write to a temporary name and rename, so a failed write never leaves half a file behind.
-  const std::string temporary = opts.output + ".partial";
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(encoded->data()), std::streamsize(encoded->size()));
-    if (!out) return report_error("encode", make_error(ErrorCode::kIo, "cannot write " + temporary));
+  // A failed write leaves no fragment and whatever was at the output before (common/atomic_file.h).
+  if (Status s = write_file_atomically(opts.output, encoded->data(), encoded->size(), opts.force); !s.ok()) {
+    return report_error("encode", s);
   }
-  fs::rename(temporary, opts.output, ec);
-  if (ec) return report_error("encode", make_error(ErrorCode::kIo, "cannot rename to " + opts.output + ": " + ec.message()));
   if (opts.json) {
     nlohmann::json j;
     j["output"] = opts.output;

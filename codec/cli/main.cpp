@@ -3,8 +3,9 @@
 #include <iostream>
 
 #include "codec/cli/commands.h"
+#include "common/main_guard.h"
 
-int main(int argc, char** argv) {
+static int main_body(int argc, char** argv) {
   using namespace mocast::cli;
   CLI::App app{"mocast: motion-aware compression of mesh animation sequences"};
   app.require_subcommand(1);
@@ -28,4 +29,8 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   return run ? run() : kExitUsage;
+}
+
+int main(int argc, char** argv) {
+  return mocast::run_guarded("mocast", [&] { return main_body(argc, argv); });
 }

@@ -37,6 +37,10 @@ StatusOr<FilePtr> open_for_reading(const std::string& path, size_t& size) {
   if (fs::is_directory(status)) {
     return make_error(ErrorCode::kIo, path + " is a folder, expected a file");
   }
+  // A FIFO would block the open or the read forever, a device could never end.
+  if (!fs::is_regular_file(status)) {
+    return make_error(ErrorCode::kIo, path + " is not a regular file (a FIFO, socket or device)");
+  }
   errno = 0;
   FilePtr file(std::fopen(path.c_str(), "rb"));
   if (!file) return io_error("cannot open", path);
@@ -61,18 +65,6 @@ Status read_file_text(const std::string& path, std::string& out) {
   MOCAST_ASSIGN_OR_RETURN(FilePtr file, open_for_reading(path, size));
   out.resize(size);
   return read_exactly(file.get(), out.data(), size, path);
-}
-
-Status write_file_bytes(const std::string& path, const void* data, size_t size) {
-  errno = 0;
-  FilePtr file(std::fopen(path.c_str(), "wb"));
-  if (!file) return io_error("cannot create", path);
-  if (size != 0 && std::fwrite(data, 1, size, file.get()) != size) {
-    return io_error("cannot write", path);
-  }
-  std::FILE* raw = file.release();
-  if (std::fclose(raw) != 0) return io_error("cannot finish writing", path);
-  return {};
 }
 
 std::string path_stem(const std::string& path) {

@@ -20,9 +20,6 @@ namespace mocast::formats {
 // Reads the whole file into `out` (reusing its capacity). kIo naming the path on failure.
 Status read_file_text(const std::string& path, std::string& out);
 
-// Writes `size` bytes to a new file at `path` (truncating). kIo naming the path on failure.
-Status write_file_bytes(const std::string& path, const void* data, size_t size);
-
 // "pcow" for "a/b/pcow.pc2"; "pcow" for "a/pcow/" (a trailing slash names the folder).
 std::string path_stem(const std::string& path);
 

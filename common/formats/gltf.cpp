@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <exception>
 #include <filesystem>
@@ -21,6 +22,7 @@
 #include <tiny_gltf.h>
 #pragma GCC diagnostic pop
 
+#include "common/atomic_file.h"
 #include "common/formats/format_util.h"
 
 namespace mocast::formats {
@@ -33,7 +35,6 @@ constexpr uint64_t kGlbHeaderSize = 12;
 constexpr uint64_t kChunkHeaderSize = 8;
 constexpr double kFrameCountSlack = 1e-4;       // frames; see gltf.h
 constexpr double kKeySnap = 1e-5;               // seconds; see gltf.h
-constexpr uint64_t kMaxBakedFloats = uint64_t(1) << 31;  // 8 GiB of positions: surely hostile
 
 // ---------------------------------------------------------------------------------------------
 // Loading
@@ -92,7 +93,26 @@ bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, in
   return true;
 }
 
-StatusOr<tinygltf::Model> load_model(const std::string& path) {
+// The JSON of a .glb: the first chunk, located by check_glb_layout.
+std::string_view glb_json_chunk(const ByteReader& bytes) {
+  uint32_t length = 0;
+  if (!bytes.u32_at(kGlbHeaderSize, length)) return {};
+  return {reinterpret_cast<const char*>(bytes.data()) + kGlbHeaderSize + kChunkHeaderSize, length};
+}
+
+// Buffers named by a relative URI are read through read_file_bytes, which refuses what is not
+// a regular file (a FIFO there would block tinygltf's reader forever).
+bool read_whole_file(std::vector<unsigned char>* out, std::string* err, const std::string& path, void*) {
+  StatusOr<std::vector<uint8_t>> bytes = read_file_bytes(path);
+  if (!bytes.ok()) {
+    if (err) *err += bytes.status().message() + "\n";
+    return false;
+  }
+  *out = std::move(bytes).value();
+  return true;
+}
+
+StatusOr<tinygltf::Model> load_model(const std::string& path, const InputLimits& limits) {
   MOCAST_ASSIGN_OR_RETURN(std::vector<uint8_t> data, read_file_bytes(path));
   if (data.size() > UINT32_MAX) return make_error(ErrorCode::kLimit, path + ": larger than 4 GiB");
   const ByteReader bytes(data.data(), data.size());
@@ -102,6 +122,8 @@ StatusOr<tinygltf::Model> load_model(const std::string& path) {
 
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&skip_image, nullptr);
+  loader.SetFsCallbacks({&tinygltf::FileExists, &tinygltf::ExpandFilePath, &read_whole_file,
+                         &tinygltf::WriteWholeFile, nullptr});
   tinygltf::Model model;
   std::string err, warn;
   const std::string base_dir = std::filesystem::path(path).parent_path().string();
@@ -109,8 +131,13 @@ StatusOr<tinygltf::Model> load_model(const std::string& path) {
   try {
     if (binary) {
       MOCAST_ASSIGN_OR_RETURN(uint32_t length, check_glb_layout(bytes, path));
+      // nlohmann::json parses recursively: a deep nest overflows the stack, so it is refused
+      // before the parser sees it.
+      MOCAST_RETURN_IF_ERROR(check_json_depth(glb_json_chunk(bytes), limits, path));
       loaded = loader.LoadBinaryFromMemory(&model, &err, &warn, data.data(), length, base_dir);
     } else {
+      MOCAST_RETURN_IF_ERROR(
+          check_json_depth({reinterpret_cast<const char*>(data.data()), data.size()}, limits, path));
       loaded = loader.LoadASCIIFromString(&model, &err, &warn,
                                           reinterpret_cast<const char*>(data.data()),
                                           uint32_t(data.size()), base_dir);
@@ -458,6 +485,12 @@ void bake(const MorphMesh& mesh, const WeightTrack& track, float frame_rate, Ani
   }
 }
 
+std::string short_number(double value) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%g", value);
+  return text;
+}
+
 }  // namespace
 
 uint32_t gltf_baked_frame_count(double duration, double frame_rate) {
@@ -471,19 +504,20 @@ StatusOr<Animation> read_gltf(const std::string& path, const ReadOptions& option
   if (!(rate > 0) || !std::isfinite(rate)) {
     return make_error(ErrorCode::kUsage, "glTF bake frame rate must be positive and finite");
   }
-  MOCAST_ASSIGN_OR_RETURN(tinygltf::Model model, load_model(path));
+  MOCAST_ASSIGN_OR_RETURN(tinygltf::Model model, load_model(path, options.limits));
   auto in_file = [&](const Status& status) { return status.with_context(path); };
   StatusOr<MorphMesh> mesh = read_morph_mesh(model);
   if (!mesh.ok()) return in_file(mesh.status());
   StatusOr<WeightTrack> track = read_weight_track(model, *mesh, options.gltf_animation);
   if (!track.ok()) return in_file(track.status());
 
+  // The key times decide the frame count: a 1 KB file with a last key at 1e6 s would bake
+  // 30 million frames. Checked before the positions are allocated.
   const uint32_t frames = gltf_baked_frame_count(track->times.back(), rate);
-  if (uint64_t(frames) * mesh->base.size() > kMaxBakedFloats) {
-    return make_error(ErrorCode::kLimit,
-                      path + ": baking " + std::to_string(frames) + " frames of " +
-                          std::to_string(mesh->num_vertices()) + " vertices is beyond the limit");
-  }
+  MOCAST_RETURN_IF_ERROR(check_animation_size(
+      mesh->num_vertices(), frames, options.limits,
+      path + ": the animation lasts " + short_number(track->times.back()) + " s, at " +
+          short_number(rate) + " fps"));
   Animation anim;
   anim.name = path_stem(path);
   anim.source_format = "gltf";
@@ -639,7 +673,7 @@ Status write_gltf(const Animation& anim, const std::string& path, const WriteOpt
     return make_error(ErrorCode::kIo, path + ": tinygltf could not serialise the model");
   }
   const std::string bytes = out.str();
-  return formats::write_file_bytes(path, bytes.data(), bytes.size());
+  return write_file_atomically(path, bytes.data(), bytes.size(), options.overwrite);
 }
 
 }  // namespace mocast

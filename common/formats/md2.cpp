@@ -119,7 +119,6 @@ void read_frames(const ByteReader& bytes, const Header& h, Animation& anim) {
 }  // namespace
 
 StatusOr<Animation> read_md2(const std::string& path, const ReadOptions& options) {
-  (void)options;  // MD2 has no reader options
   MOCAST_ASSIGN_OR_RETURN(std::vector<uint8_t> data, read_file_bytes(path));
   const ByteReader bytes(data.data(), data.size());
   MOCAST_ASSIGN_OR_RETURN(Header h, read_header(bytes, path));
@@ -150,6 +149,9 @@ StatusOr<Animation> read_md2(const std::string& path, const ReadOptions& options
   MOCAST_RETURN_IF_ERROR(check_section(bytes, path, h, kOfsTriangles, kNumTriangles, kTriangleSize));
   MOCAST_RETURN_IF_ERROR(
       check_section(bytes, path, h, kOfsFrames, kNumFrames, uint64_t(h.field[kFrameSize])));
+
+  MOCAST_RETURN_IF_ERROR(check_animation_size(uint64_t(h.field[kNumVertices]),
+                                              uint64_t(h.field[kNumFrames]), options.limits, path));
 
   Animation anim;
   anim.name = path_stem(path);

@@ -250,6 +250,7 @@ StatusOr<Animation> read_md3(const std::string& path, const ReadOptions& options
   }
   if (total_vertices == 0) return make_error(ErrorCode::kInvalid, path + ": no vertices");
   if (total_vertices > UINT32_MAX) return make_error(ErrorCode::kLimit, path + ": too many vertices");
+  MOCAST_RETURN_IF_ERROR(check_animation_size(total_vertices, file.num_frames, options.limits, path));
 
   Animation anim;
   anim.name = path_stem(path);

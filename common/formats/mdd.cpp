@@ -4,6 +4,7 @@
 #include <climits>
 #include <cstring>
 
+#include "common/atomic_file.h"
 #include "common/formats/format_util.h"
 
 namespace mocast {
@@ -37,7 +38,7 @@ Status write_mdd(const Animation& anim, const std::string& path, const WriteOpti
   put_be32(bytes, anim.num_vertices);
   for (uint32_t k = 0; k < anim.num_frames; ++k) put_be_f32(bytes, float(double(k) / anim.frame_rate));
   for (float value : anim.positions) put_be_f32(bytes, value);
-  return formats::write_file_bytes(path, bytes.data(), bytes.size());
+  return write_file_atomically(path, bytes.data(), bytes.size(), options.overwrite);
 }
 
 }  // namespace mocast

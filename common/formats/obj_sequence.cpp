@@ -3,14 +3,21 @@
 #include <algorithm>
 #include <atomic>
 #include <cctype>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <set>
 #include <system_error>
 #include <thread>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "common/atomic_file.h"
 #include "common/formats/format_util.h"
 #include "common/thread_pool.h"
 
@@ -432,6 +439,7 @@ StatusOr<Animation> read_obj_sequence(const std::string& path, const ReadOptions
   if (first.num_vertices() == 0) {
     return make_error(ErrorCode::kInvalid, files[0] + ": the first frame has no vertices");
   }
+  MOCAST_RETURN_IF_ERROR(check_animation_size(first.num_vertices(), files.size(), options.limits, path));
   Animation anim;
   anim.name = sequence_name(path);
   anim.source_format = "obj-sequence";
@@ -482,41 +490,47 @@ bool is_frame_file_name(const std::string& name) {
                      [](char c) { return std::isdigit(static_cast<unsigned char>(c)) != 0; });
 }
 
-// Applies the overwrite rule to an output folder. With overwrite, the frame files of an older
-// sequence are removed so that a shorter new sequence does not read back with stale frames;
-// other files are left alone.
-Status prepare_output_folder(const std::string& folder, bool overwrite) {
+// Applies the overwrite rule to an output folder: kExists when it is a file, or a folder that
+// is not empty, without overwrite.
+Status check_output_folder(const std::string& folder, bool overwrite) {
   std::error_code ec;
   const fs::file_status status = fs::status(folder, ec);
   if (fs::exists(status) && !fs::is_directory(status)) {
-    return make_error(overwrite ? ErrorCode::kIo : ErrorCode::kExists,
-                      folder + " exists and is not a folder");
+    return make_error(overwrite ? ErrorCode::kIo : ErrorCode::kExists, folder + " exists and is not a folder");
   }
   if (fs::is_directory(status)) {
     const bool empty = fs::is_empty(folder, ec);
     if (ec) return make_error(ErrorCode::kIo, "cannot list folder " + folder + ": " + ec.message());
     if (!empty && !overwrite) {
       return make_error(ErrorCode::kExists,
-                        "folder " + folder +
-                            " is not empty (replacing its frames needs overwrite, --force in the CLI)");
+                        "folder " + folder + " is not empty (replacing its frames needs overwrite, --force in the CLI)");
     }
-    for (const fs::directory_entry& entry : fs::directory_iterator(folder, ec)) {
-      if (entry.is_regular_file() && is_frame_file_name(entry.path().filename().string())) {
-        fs::remove(entry.path(), ec);
-        if (ec) return make_error(ErrorCode::kIo, "cannot remove " + entry.path().string());
-      }
-    }
-    return {};
   }
-  fs::create_directories(folder, ec);
-  if (ec) return make_error(ErrorCode::kIo, "cannot create folder " + folder + ": " + ec.message());
   return {};
+}
+
+mode_t current_umask() {
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  return mask;
+}
+
+// The frame files of `folder` that are not among `keep` (the frames of an older, longer
+// sequence, which would otherwise read back as part of the new one).
+std::vector<fs::path> stale_frames(const std::string& folder, const std::set<std::string>& keep) {
+  std::vector<fs::path> out;
+  std::error_code ec;
+  for (const fs::directory_entry& entry : fs::directory_iterator(folder, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (entry.is_regular_file(ec) && is_frame_file_name(name) && !keep.count(name)) out.push_back(entry.path());
+  }
+  return out;
 }
 
 }  // namespace
 
-Status write_obj_file(const std::string& path, const float* positions, uint32_t num_vertices,
-                      const std::vector<uint32_t>& triangles, const std::string& comment) {
+std::string obj_text(const float* positions, uint32_t num_vertices, const std::vector<uint32_t>& triangles,
+                     const std::string& comment) {
   std::string text;
   text.reserve(size_t(num_vertices) * 40 + triangles.size() * 8 + comment.size() + 8);
   if (!comment.empty()) text += "# " + comment + "\n";
@@ -538,7 +552,7 @@ Status write_obj_file(const std::string& path, const float* positions, uint32_t 
     append_uint(text, uint64_t(triangles[i + 2]) + 1);
     text += '\n';
   }
-  return write_file_bytes(path, text.data(), text.size());
+  return text;
 }
 
 }  // namespace mocast::formats
@@ -547,15 +561,67 @@ namespace mocast {
 
 Status write_obj_sequence(const Animation& anim, const std::string& folder,
                           const WriteOptions& options) {
+  namespace fs = std::filesystem;
   MOCAST_RETURN_IF_ERROR(validate_status(anim).with_context("cannot write " + folder));
-  MOCAST_RETURN_IF_ERROR(formats::prepare_output_folder(folder, options.overwrite));
+  MOCAST_RETURN_IF_ERROR(formats::check_output_folder(folder, options.overwrite));
+  std::error_code ec;
+  fs::path target(folder);
+  if (!target.has_filename()) target = target.parent_path();  // "out/" names the folder "out"
+  const bool existed = fs::is_directory(target, ec);
+  // A new folder is written under a temporary name beside it and renamed into place when every
+  // frame is in; an existing one (overwrite) gets its frames as temporary files renamed over the
+  // old frames only when all are written, then the old sequence's extra frames are removed.
+  // Either way a failure leaves what was there before, and no fragment.
+  std::string temporary_folder;
+  struct RemoveFolder {
+    std::string* path;
+    ~RemoveFolder() {
+      std::error_code ignored;
+      if (!path->empty()) fs::remove_all(*path, ignored);
+    }
+  } remove_on_failure{&temporary_folder};
+  fs::path write_into = target;
+  if (!existed) {
+    const fs::path parent = target.parent_path().empty() ? fs::path(".") : target.parent_path();
+    fs::create_directories(parent, ec);
+    if (ec) return make_error(ErrorCode::kIo, "cannot create folder " + parent.string() + ": " + ec.message());
+    std::string pattern = (parent / temporary_name(target.filename().string())).string();
+    if (::mkdtemp(pattern.data()) == nullptr) {
+      return make_error(ErrorCode::kIo, "cannot create a folder in " + parent.string() + ": " + std::strerror(errno));
+    }
+    temporary_folder = pattern;
+    ::chmod(temporary_folder.c_str(), 0777 & ~formats::current_umask());
+    write_into = temporary_folder;
+  }
+  std::vector<AtomicFile> frames;
+  std::set<std::string> names;
   for (uint32_t f = 0; f < anim.num_frames; ++f) {
-    const std::string path =
-        (std::filesystem::path(folder) / formats::frame_file_name(f + 1, anim.num_frames)).string();
+    const std::string name = formats::frame_file_name(f + 1, anim.num_frames);
+    names.insert(name);
     const std::string comment = anim.name + " frame " + std::to_string(f + 1) + " of " +
                                 std::to_string(anim.num_frames) + ", written by mocast";
-    MOCAST_RETURN_IF_ERROR(
-        formats::write_obj_file(path, anim.frame(f), anim.num_vertices, anim.triangles, comment));
+    MOCAST_ASSIGN_OR_RETURN(AtomicFile file, AtomicFile::create((write_into / name).string(), true));
+    MOCAST_RETURN_IF_ERROR(file.write(formats::obj_text(anim.frame(f), anim.num_vertices, anim.triangles, comment)));
+    MOCAST_RETURN_IF_ERROR(file.finish(false));  // one sync for all frames below
+    frames.push_back(std::move(file));
+  }
+  // One flush to disk for all frames (their file system), before any replaces an old one.
+  if (const int dir = ::open(write_into.c_str(), O_RDONLY | O_DIRECTORY); dir >= 0) {
+    ::syncfs(dir);
+    ::close(dir);
+  }
+  for (AtomicFile& file : frames) MOCAST_RETURN_IF_ERROR(file.publish());
+  if (!existed) {
+    if (::rename(temporary_folder.c_str(), target.c_str()) != 0) {
+      return make_error(ErrorCode::kIo, "cannot rename the finished folder onto " + target.string() + ": " +
+                                            std::strerror(errno));
+    }
+    temporary_folder.clear();
+    return {};
+  }
+  for (const fs::path& stale : formats::stale_frames(target.string(), names)) {
+    fs::remove(stale, ec);
+    if (ec) return make_error(ErrorCode::kIo, "cannot remove the old frame " + stale.string() + ": " + ec.message());
   }
   return {};
 }

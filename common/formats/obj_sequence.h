@@ -61,10 +61,9 @@ bool natural_less(const std::string& a, const std::string& b);
 // do not depend on the thread count.
 StatusOr<Animation> read_obj_sequence(const std::string& path, const ReadOptions& options);
 
-// Writes one OBJ file: "v" lines of `num_vertices` positions printed with the shortest text
-// that reads back to the same float, then 1-based "f" lines. Overwrites silently: callers
-// apply the overwrite rule.
-Status write_obj_file(const std::string& path, const float* positions, uint32_t num_vertices,
-                      const std::vector<uint32_t>& triangles, const std::string& comment);
+// The text of one OBJ file: "v" lines of `num_vertices` positions printed with the shortest
+// text that reads back to the same float, then 1-based "f" lines.
+std::string obj_text(const float* positions, uint32_t num_vertices, const std::vector<uint32_t>& triangles,
+                     const std::string& comment);
 
 }  // namespace mocast::formats

@@ -4,6 +4,7 @@
 #include <cstring>
 #include <filesystem>
 
+#include "common/atomic_file.h"
 #include "common/formats/format_util.h"
 #include "common/formats/obj_sequence.h"
 
@@ -57,6 +58,7 @@ StatusOr<Animation> read_pc2(const std::string& path, const ReadOptions& options
     return field_error(ErrorCode::kInvalid, path, "numSamples", kOfsNumSamples,
                        std::to_string(samples) + " (at least one sample is needed)");
   }
+  MOCAST_RETURN_IF_ERROR(check_animation_size(uint64_t(points), uint64_t(samples), options.limits, path));
   const uint64_t expected = kHeaderSize + uint64_t(points) * uint64_t(samples) * 12;
   if (data.size() != expected) {
     return make_error(data.size() < expected ? ErrorCode::kTruncated : ErrorCode::kParse,
@@ -117,11 +119,17 @@ Status write_pc2(const Animation& anim, const std::string& path, const WriteOpti
   bytes.f32(1.0f);  // sampleRate: one sample per frame
   bytes.u32(anim.num_frames);
   for (float value : anim.positions) bytes.f32(value);
-  MOCAST_RETURN_IF_ERROR(formats::write_file_bytes(path, bytes.data().data(), bytes.size()));
-  return formats::write_obj_file(obj_path, anim.frame(0), anim.num_vertices, anim.triangles,
-                                 anim.name + " connectivity for " +
-                                     std::filesystem::path(path).filename().string() +
-                                     ", written by mocast");
+  // Both files are complete before either replaces an old one (common/atomic_file.h).
+  std::vector<AtomicFile> files;
+  MOCAST_ASSIGN_OR_RETURN(AtomicFile pc2, AtomicFile::create(path, options.overwrite));
+  MOCAST_RETURN_IF_ERROR(pc2.write(bytes.data().data(), bytes.size()));
+  files.push_back(std::move(pc2));
+  MOCAST_ASSIGN_OR_RETURN(AtomicFile obj, AtomicFile::create(obj_path, options.overwrite));
+  MOCAST_RETURN_IF_ERROR(obj.write(formats::obj_text(
+      anim.frame(0), anim.num_vertices, anim.triangles,
+      anim.name + " connectivity for " + std::filesystem::path(path).filename().string() + ", written by mocast")));
+  files.push_back(std::move(obj));
+  return commit_all(files);
 }
 
 }  // namespace mocast

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <string>
 
+#include "common/atomic_file.h"
 #include "common/formats/format_util.h"
 
 namespace mocast::formats {
@@ -65,7 +66,7 @@ Status write_usda(const Animation& anim, const std::string& path, const WriteOpt
     text += "],\n";
   }
   text += "    }\n}\n";
-  return formats::write_file_bytes(path, text.data(), text.size());
+  return write_file_atomically(path, text.data(), text.size(), options.overwrite);
 }
 
 }  // namespace mocast
