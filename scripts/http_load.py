@@ -72,7 +72,9 @@ def main():
         results["nginx (HTTP ranges)"] = run_load(load_bin, ["--url", ng.url(os.path.basename(path))], args, ng.pids)
     finally:
         ng.stop()
-    proc = subprocess.Popen([server_bin, "--port", "0", "--quiet", "--threads", str(args.workers), path],
+    # All clients come from one loopback address: the per-address limit is lifted.
+    proc = subprocess.Popen([server_bin, "--port", "0", "--quiet", "--threads", str(args.workers),
+                             "--max-per-address", "0", path],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
         line = proc.stdout.readline()

@@ -294,8 +294,11 @@ def main():
     log_path = os.path.join(build, "load_bench_server.log")
     with open(log_path, "w") as log:
         server, endpoint = netlab.start_server(
+            # Every session of the generator may come from one loopback address, at any cap:
+            # the per-address limit and the reserved slots (defences against one hostile
+            # client) are lifted for this capacity measurement.
             [server_bin, "--port", "0", "--threads", str(args.threads), "--quiet", "--max-sessions",
-             str(max(counts) + 16)] + inputs, 600, stderr=log)
+             str(max(counts) + 16), "--max-per-address", "0", "--reserved-sessions", "0"] + inputs, 600, stderr=log)
     try:
         port = endpoint.rsplit(":", 1)[1]
         time.sleep(0.5)

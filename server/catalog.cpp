@@ -2,12 +2,12 @@
 
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <set>
 
 #include "codec/input.h"
 #include "codec/decoder.h"
 #include "codec/encoder.h"
+#include "common/atomic_file.h"
 #include "common/timer.h"
 
 namespace mocast::server {
@@ -134,6 +134,8 @@ namespace {
 
 Status add_encoded(Catalog& catalog, const std::string& path, const LoadOptions& options) {
   MOCAST_ASSIGN_OR_RETURN(std::vector<uint8_t> bytes, read_file_bytes(path));
+  // The limits of every reader (common/limits.h): a client's decoder would allocate this much.
+  MOCAST_RETURN_IF_ERROR(check_stream_size(bytes.data(), bytes.size(), InputLimits{}, path));
   StatusOr<std::unique_ptr<CatalogItem>> item = CatalogItem::make(catalog_name(path), std::move(bytes));
   if (!item.ok()) return item.status().with_context(path);
   const std::string name = catalog.add(std::move(item).value());
@@ -141,8 +143,17 @@ Status add_encoded(Catalog& catalog, const std::string& path, const LoadOptions&
   return {};
 }
 
+std::string saved_path(const LoadOptions& options, const std::string& name) {
+  return (std::filesystem::path(options.save_dir) / (name + ".mocast")).string();
+}
+
 Status add_input(Catalog& catalog, const std::string& path, const LoadOptions& options) {
   const std::string name = catalog_name(path);
+  // Checked before the encode, so a long encode does not end in a refusal.
+  std::error_code ec;
+  if (!options.save_dir.empty() && !options.overwrite && std::filesystem::exists(saved_path(options, name), ec)) {
+    return make_error(ErrorCode::kExists, saved_path(options, name) + " exists (--force replaces it)");
+  }
   if (options.progress) options.progress("reading " + path);
   StatusOr<Animation> anim = load_animation(path);
   if (!anim.ok()) return anim.status().with_context(path);
@@ -163,11 +174,9 @@ Status add_input(Catalog& catalog, const std::string& path, const LoadOptions& o
   StatusOr<std::vector<uint8_t>> bytes = encode_animation(*anim, encode, &report);
   if (!bytes.ok()) return bytes.status().with_context(path);
   if (!options.save_dir.empty()) {
-    const std::string out = (std::filesystem::path(options.save_dir) / (name + ".mocast")).string();
-    std::ofstream file(out, std::ios::binary);
-    file.write(reinterpret_cast<const char*>(bytes->data()), std::streamsize(bytes->size()));
-    if (!file) return make_error(ErrorCode::kIo, "cannot write " + out);
-    if (options.progress) options.progress("saved " + out);
+    MOCAST_RETURN_IF_ERROR(
+        write_file_atomically(saved_path(options, name), bytes->data(), bytes->size(), options.overwrite));
+    if (options.progress) options.progress("saved " + saved_path(options, name));
   }
   StatusOr<std::unique_ptr<CatalogItem>> item = CatalogItem::make(name, std::move(bytes).value());
   if (!item.ok()) return item.status().with_context(path);

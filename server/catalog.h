@@ -87,6 +87,8 @@ struct LoadOptions {
   // When set, each input encoded at start is also written there as <name>.mocast, so the next
   // start can serve the file without encoding again.
   std::string save_dir;
+  // Replace an existing <name>.mocast there (kExists otherwise, before encoding).
+  bool overwrite = false;
   // Called with a line of progress ("encoding pcow: gft 40%") for the operator.
   std::function<void(const std::string&)> progress;
 };

@@ -26,6 +26,7 @@
 
 #include "client/async_session.h"
 #include "common/rate.h"
+#include "common/main_guard.h"
 
 namespace asio = boost::asio;
 using asio::ip::tcp;
@@ -229,7 +230,7 @@ long rss_kib(const char* key) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int main_body(int argc, char** argv) {
   CLI::App app{"mocast-load-bench: concurrent throttled sessions against a mocast-server"};
   std::string host = "127.0.0.1", name = "sample", rate_text = "1M";
   uint16_t port = 0;
@@ -395,4 +396,8 @@ int main(int argc, char** argv) {
               "(peak %.1f)\n",
               cpu, elapsed, 100 * cpu / elapsed, threads, double(rss) / 1024, double(hwm) / 1024);
   return ok ? 0 : 2;
+}
+
+int main(int argc, char** argv) {
+  return mocast::run_guarded("mocast-load-bench", [&] { return main_body(argc, argv); });
 }

@@ -47,6 +47,40 @@ void ServerShared::session_closed(uint64_t id, const std::string& reason, uint64
   close_reasons.push_back(reason);
 }
 
+bool ServerShared::acquire_address(const std::string& address) {
+  if (options.max_sessions_per_address == 0) return true;
+  std::lock_guard lock(mutex);
+  size_t& count = per_address[address];
+  if (count >= options.max_sessions_per_address) return false;
+  ++count;
+  return true;
+}
+
+void ServerShared::release_address(const std::string& address) {
+  if (options.max_sessions_per_address == 0) return;
+  std::lock_guard lock(mutex);
+  auto it = per_address.find(address);
+  if (it != per_address.end() && --it->second == 0) per_address.erase(it);
+}
+
+bool ServerShared::acquire_slow_slot() {
+  const size_t reserved = options.reserved();
+  const size_t allowed = options.max_sessions > reserved ? options.max_sessions - reserved : 0;
+  size_t now = slow_sessions.load();
+  do {
+    if (now >= allowed) return false;
+  } while (!slow_sessions.compare_exchange_weak(now, now + 1));
+  return true;
+}
+
+bool ServerShared::acquire_read_buffer(size_t bytes) {
+  size_t now = read_buffer_bytes.load();
+  do {
+    if (now + bytes > options.max_read_buffer_bytes) return false;
+  } while (!read_buffer_bytes.compare_exchange_weak(now, now + bytes));
+  return true;
+}
+
 Server::Server(const Catalog& catalog, ServerOptions options)
     : acceptor_(io_), signals_(io_) {
   shared_.catalog = &catalog;
@@ -144,6 +178,9 @@ void Server::add_session(asio::ip::tcp::socket socket) {
   ++shared_.accepted;
   if (active >= shared_.options.max_sessions) {
     session->refuse("too many sessions (" + std::to_string(active) + ")");
+  } else if (!session->admit_address()) {
+    session->refuse("too many sessions from this address (" +
+                    std::to_string(shared_.options.max_sessions_per_address) + ")");
   } else {
     session->start();
   }
@@ -204,6 +241,8 @@ ServerStats Server::stats() const {
   ServerStats s;
   s.sessions_accepted = shared_.accepted;
   s.bytes_written = shared_.bytes_written;
+  s.slow_sessions = shared_.slow_sessions;
+  s.read_buffer_bytes = shared_.read_buffer_bytes;
   std::lock_guard lock(shared_.mutex);
   s.sessions_active = shared_.sessions.size();
   s.close_reasons = shared_.close_reasons;

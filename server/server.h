@@ -34,9 +34,10 @@ struct ServerOptions {
   int http_port = -1;           // >= 0: also serve the catalog's files as HTTP byte ranges (0: a free port)
   int threads = 2;              // io_context threads
   uint64_t server_bandwidth_bps = 0;  // cap on all sessions together; 0 = none
-  // Deadlines. A client must send Hello within handshake_timeout; once a frame's length has
-  // arrived its body must follow within frame_timeout; a write that does not complete within
-  // write_timeout (a client that stopped reading) closes the session; a session with no stream
+  // Deadlines. A client must send Hello within handshake_timeout; a frame must arrive whole
+  // within frame_timeout of its first byte; a write that does not complete within
+  // write_timeout, or bytes in the socket's send queue that the client does not acknowledge for
+  // as long (a client that stopped reading), close the session; a session with no stream
   // running and no message for idle_timeout is closed.
   std::chrono::milliseconds handshake_timeout = 5s;
   std::chrono::milliseconds frame_timeout = 10s;
@@ -48,6 +49,27 @@ struct ServerOptions {
   size_t stream_queue_bytes = 64 * 1024;  // small, so Stop and new settings act within ~one part
   size_t max_queue_bytes = 4 * 1024 * 1024;
   size_t max_sessions = 4096;   // beyond: Error{OVERLOADED} and close
+  // Hostile clients (README, "Limits"). A session may not ask for less than min_bandwidth_bps
+  // (Subscribe/UpdateSettings refused), and a stream that delivers less than half of it over a
+  // rate_window (a client that reads a byte a second) is closed; no session outlives
+  // max_session_time (0: no limit). At most max_sessions_per_address sessions come from one
+  // client address (0: no limit). Of max_sessions, reserved_sessions slots are kept for "fast"
+  // sessions: streaming uncapped or at fast_bandwidth_bps or more, or connected for less than
+  // the handshake timeout; a slow session (a lower cap, or no stream for longer than that)
+  // beyond max_sessions - reserved_sessions is closed with Error{OVERLOADED}. -1: a tenth of
+  // max_sessions. The frame bodies being received by all sessions together hold at most
+  // max_read_buffer_bytes; a session's buffer grows with what has arrived, never with what a
+  // length prefix announces.
+  uint64_t min_bandwidth_bps = 16000;
+  std::chrono::milliseconds rate_window = 30s;
+  std::chrono::milliseconds max_session_time = 3600s;
+  size_t max_sessions_per_address = 256;
+  int64_t reserved_sessions = -1;
+  uint64_t fast_bandwidth_bps = 256000;
+  size_t max_read_buffer_bytes = 64u << 20;
+  size_t reserved() const {
+    return reserved_sessions >= 0 ? size_t(reserved_sessions) : max_sessions / 10;
+  }
   int socket_send_buffer = 0;   // SO_SNDBUF of session sockets; 0 = the OS default (tests shrink it)
   // Where log lines go (one per session event); default: stderr. Empty function = silent.
   std::function<void(const std::string&)> log = default_log;
@@ -58,6 +80,8 @@ struct ServerOptions {
 struct ServerStats {
   uint64_t sessions_accepted = 0;
   uint64_t sessions_active = 0;
+  uint64_t slow_sessions = 0;      // counted against max_sessions - reserved_sessions
+  uint64_t read_buffer_bytes = 0;  // frame bodies being received, all sessions
   uint64_t bytes_written = 0;
   std::vector<std::string> close_reasons;  // of the last (up to 1000) closed sessions, in order
 };
@@ -88,6 +112,17 @@ struct ServerShared {
 
   void log(const std::string& line) const;
   void session_closed(uint64_t id, const std::string& reason, uint64_t bytes);
+  // Sessions admitted per client address (max_sessions_per_address): acquire is false, and
+  // counts nothing, when the address is at its limit.
+  bool acquire_address(const std::string& address);
+  void release_address(const std::string& address);
+  // A session turning slow takes a slow slot: false (nothing taken) when all
+  // max_sessions - reserved are taken.
+  bool acquire_slow_slot();
+  void release_slow_slot() { --slow_sessions; }
+  // Bytes of frame bodies held while being received: false (nothing taken) past the cap.
+  bool acquire_read_buffer(size_t bytes);
+  void release_read_buffer(size_t bytes) { read_buffer_bytes -= bytes; }
   void add_bytes(uint64_t n) { bytes_written += n; }
 
   mutable std::mutex mutex;
@@ -95,6 +130,9 @@ struct ServerShared {
   std::vector<std::string> close_reasons;
   std::atomic<uint64_t> accepted{0};
   std::atomic<size_t> open_sessions{0};  // == sessions.size(), read without the lock
+  std::map<std::string, size_t> per_address;  // admitted sessions per client address (under mutex)
+  std::atomic<size_t> slow_sessions{0};
+  std::atomic<size_t> read_buffer_bytes{0};
   std::atomic<uint64_t> bytes_written{0};
 };
 

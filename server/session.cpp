@@ -4,6 +4,8 @@
 #include <cmath>
 #include <sstream>
 
+#include <sys/ioctl.h>
+
 #include "proto/framing.h"
 #include "proto/stream_end.h"
 
@@ -33,8 +35,9 @@ Session::Session(asio::ip::tcp::socket socket, ServerShared& shared, uint64_t id
       id_(id) {
   error_code ec;
   const auto remote = socket_.remote_endpoint(ec);
-  peer_ = ec ? std::string("?") : remote.address().to_string() + ":" + std::to_string(remote.port());
-  connected_at_ = last_activity_ = Clock::now();
+  address_ = ec ? std::string("?") : remote.address().to_string();
+  peer_ = ec ? std::string("?") : address_ + ":" + std::to_string(remote.port());
+  connected_at_ = last_activity_ = no_run_since_ = acked_progress_ = Clock::now();
   socket_.set_option(asio::ip::tcp::no_delay(true), ec);
   if (shared_.options.socket_send_buffer > 0) {
     socket_.set_option(asio::socket_base::send_buffer_size(shared_.options.socket_send_buffer), ec);
@@ -59,6 +62,11 @@ void Session::shutdown() {
   });
 }
 
+bool Session::admit_address() {
+  address_counted_ = shared_.acquire_address(address_);
+  return address_counted_;
+}
+
 void Session::refuse(const std::string& message) {
   asio::post(socket_.get_executor(), [self = shared_from_this(), message] {
     self->log("connect");
@@ -71,50 +79,100 @@ void Session::refuse(const std::string& message) {
 
 void Session::read_header() {
   if (closing_ || closed_) return;
-  asio::async_read(socket_, asio::buffer(header_), [self = shared_from_this()](error_code ec, size_t) {
-    if (self->closed_ || self->closing_) return;
-    if (ec) {
-      if (ec == asio::error::eof || ec == asio::error::connection_reset) {
-        self->close(self->run_.active() ? "client disconnected mid-stream at chunk " + std::to_string(self->run_.next_chunk())
-                                      : "client closed the connection");
-      } else {
-        self->close("read error: " + ec.message());
-      }
-      return;
-    }
-    const uint32_t length = wire::decode_frame_length(self->header_.data());
-    if (length > wire::kMaxFrameBytes) {
-      // Refused before reading the body: the cap is what protects the server's memory.
-      self->fail(wire::Error::FRAME_TOO_LARGE, "frame of " + std::to_string(length) + " bytes exceeds the limit of " +
-                                                   std::to_string(wire::kMaxFrameBytes));
-      return;
-    }
-    self->read_body(length);
-  });
+  // Read as it comes, so that the frame's deadline starts at its first byte: a client that
+  // dribbles a header a byte at a time is cut off like one that dribbles a body.
+  socket_.async_read_some(
+      asio::buffer(header_.data() + header_have_, header_.size() - header_have_),
+      [self = shared_from_this()](error_code ec, size_t n) {
+        if (self->closed_ || self->closing_) return;
+        if (ec) {
+          if (self->header_have_ > 0 && ec == asio::error::eof) {
+            self->close("client closed inside a frame");
+          } else if (ec == asio::error::eof || ec == asio::error::connection_reset) {
+            self->close(self->run_.active()
+                            ? "client disconnected mid-stream at chunk " + std::to_string(self->run_.next_chunk())
+                            : "client closed the connection");
+          } else {
+            self->close("read error: " + ec.message());
+          }
+          return;
+        }
+        if (self->header_have_ == 0 && n > 0) {
+          self->reading_frame_ = true;
+          self->frame_started_ = Clock::now();
+        }
+        self->header_have_ += n;
+        if (self->header_have_ < self->header_.size()) {
+          self->read_header();
+          return;
+        }
+        self->header_have_ = 0;
+        const uint32_t length = wire::decode_frame_length(self->header_.data());
+        if (length > wire::kMaxFrameBytes) {
+          // Refused before reading the body: the cap is what protects the server's memory.
+          self->fail(wire::Error::FRAME_TOO_LARGE, "frame of " + std::to_string(length) +
+                                                       " bytes exceeds the limit of " +
+                                                       std::to_string(wire::kMaxFrameBytes));
+          return;
+        }
+        self->body_have_ = 0;
+        self->read_body(length);
+      });
+}
+
+bool Session::reserve_body(size_t bytes) {
+  if (bytes <= body_accounted_) {
+    body_.resize(bytes);
+    return true;
+  }
+  if (!shared_.acquire_read_buffer(bytes - body_accounted_)) return false;
+  body_.resize(bytes);
+  body_accounted_ = bytes;
+  return true;
+}
+
+void Session::release_body() {
+  body_ = {};
+  body_have_ = 0;
+  shared_.release_read_buffer(body_accounted_);
+  body_accounted_ = 0;
 }
 
 void Session::read_body(uint32_t length) {
-  body_.resize(length);
-  reading_body_ = true;
-  body_started_ = Clock::now();
-  asio::async_read(socket_, asio::buffer(body_), [self = shared_from_this()](error_code ec, size_t) {
-    self->reading_body_ = false;
-    if (self->closed_ || self->closing_) return;
-    if (ec) {
-      self->close(ec == asio::error::eof ? "client closed inside a frame" : "read error: " + ec.message());
-      return;
-    }
-    self->last_activity_ = Clock::now();
+  if (body_have_ == length) {
+    reading_frame_ = false;
+    last_activity_ = Clock::now();
     wire::ClientMessage message;
-    if (!message.ParseFromArray(self->body_.data(), int(self->body_.size())) ||
-        message.body_case() == wire::ClientMessage::BODY_NOT_SET) {
-      self->fail(wire::Error::MALFORMED, "frame of " + std::to_string(self->body_.size()) +
-                                             " bytes is not a ClientMessage");
+    const bool parsed = message.ParseFromArray(body_.data(), int(length));
+    // Client messages are small: the buffer is not kept between frames.
+    release_body();
+    if (!parsed || message.body_case() == wire::ClientMessage::BODY_NOT_SET) {
+      fail(wire::Error::MALFORMED, "frame of " + std::to_string(length) + " bytes is not a ClientMessage");
       return;
     }
-    self->on_message(message);
-    self->read_header();
-  });
+    on_message(message);
+    read_header();
+    return;
+  }
+  // The buffer at most doubles what has arrived (4 KiB at first), so a length prefix that
+  // announces a megabyte costs 4 KiB until the bytes really come.
+  const size_t want = std::min<size_t>(length, std::max<size_t>(2 * body_have_, 4096));
+  if (want > body_.size() && !reserve_body(want)) {
+    fail(wire::Error::OVERLOADED, "the server's receive buffers are full (" +
+                                      std::to_string(shared_.options.max_read_buffer_bytes) + " bytes)");
+    return;
+  }
+  socket_.async_read_some(asio::buffer(body_.data() + body_have_, want - body_have_),
+                          [self = shared_from_this(), length](error_code ec, size_t n) {
+                            if (self->closed_ || self->closing_) return;
+                            if (ec) {
+                              self->close(ec == asio::error::eof ? "client closed inside a frame"
+                                                                 : "read error: " + ec.message());
+                              return;
+                            }
+                            self->body_have_ += n;
+                            self->read_body(length);
+                          });
 }
 
 void Session::on_message(const wire::ClientMessage& message) {
@@ -174,6 +232,7 @@ void Session::on_subscribe(const wire::Subscribe& s) {
     send_error(wire::Error::INVALID_ARGUMENT, "target_kg must be a finite number >= 0");
     return;
   }
+  if (!bandwidth_allowed(s.bandwidth_bps())) return;
   item_ = item;
   skip_ = FrameSkip{std::max(1u, s.k1()), std::max(1u, s.k2())};
   set_bandwidth(s.bandwidth_bps());
@@ -236,13 +295,48 @@ void Session::on_update(const wire::UpdateSettings& u) {
     }
     run_.limits().target_kg = u.target_kg();
   }
+  if (u.has_bandwidth_bps() && !bandwidth_allowed(u.bandwidth_bps())) return;
   if (u.has_byte_budget()) run_.limits().byte_budget = u.byte_budget();
   if (u.has_bandwidth_bps()) set_bandwidth(u.bandwidth_bps());
+  classify();
+  if (closing_) return;
   std::ostringstream line;
   line << "settings target_kg=" << run_.limits().target_kg << " budget=" << run_.limits().byte_budget
        << " bandwidth_bps=" << bandwidth_bps_;
   log(line.str());
   pump();
+}
+
+bool Session::bandwidth_allowed(uint64_t bps) {
+  const uint64_t minimum = shared_.options.min_bandwidth_bps;
+  if (bps == 0 || bps >= minimum) return true;
+  // At 1 bit/s a stream would hold its slot for weeks.
+  send_error(wire::Error::INVALID_ARGUMENT, "bandwidth_bps " + std::to_string(bps) +
+                                                " is below this server's minimum of " + std::to_string(minimum) +
+                                                " (0 = uncapped)");
+  return false;
+}
+
+void Session::classify() {
+  if (closed_ || closing_) return;
+  const ServerOptions& o = shared_.options;
+  const auto now = Clock::now();
+  const bool slow = run_.active() ? (bandwidth_bps_ > 0 && bandwidth_bps_ < o.fast_bandwidth_bps)
+                                  : now - no_run_since_ > o.handshake_timeout;
+  if (slow == slow_) return;
+  if (!slow) {
+    slow_ = false;
+    shared_.release_slow_slot();
+    return;
+  }
+  if (!shared_.acquire_slow_slot()) {
+    fail(wire::Error::OVERLOADED, "too many slow sessions: " + std::to_string(o.reserved()) +
+                                      " of the server's " + std::to_string(o.max_sessions) +
+                                      " slots are kept for sessions streaming at " +
+                                      std::to_string(o.fast_bandwidth_bps) + " bit/s or more");
+    return;
+  }
+  slow_ = true;
 }
 
 // ------------------------------------------------------------------------------- writing
@@ -257,6 +351,9 @@ void Session::set_bandwidth(uint64_t bps) {
 }
 
 void Session::start_pacing() {
+  window_start_ = Clock::now();
+  window_bytes_ = bytes_written_;
+  classify();
   if (!paced_) return;
   bucket_.set_tokens(std::max(1024.0, double(bandwidth_bps_) / 8.0 * kStartSeconds), pace_seconds(Clock::now()));
   first_write_ = true;
@@ -413,7 +510,7 @@ void Session::end_run(StreamEnd reason) {
   end->set_chunks_sent(run_.chunks_sent());
   end->set_next_chunk(run_.next_chunk());
   enqueue(message);
-  last_activity_ = Clock::now();
+  last_activity_ = no_run_since_ = Clock::now();
   std::ostringstream line;
   line << "end reason=" << stream_end_name(reason) << " name=" << item_->name() << " bytes=" << run_.bytes_sent()
        << " chunks=" << run_.chunks_sent() << " next_chunk=" << run_.next_chunk()
@@ -469,6 +566,14 @@ void Session::close(const std::string& reason) {
   socket_.close(ec);
   queue_.clear();
   queued_bytes_ = 0;
+  // The buffer itself stays until the session is destroyed (a read into it may still complete
+  // as cancelled); the server-wide count is given back now.
+  shared_.release_read_buffer(body_accounted_);
+  body_accounted_ = 0;
+  if (slow_) shared_.release_slow_slot();
+  slow_ = false;
+  if (address_counted_) shared_.release_address(address_);
+  address_counted_ = false;
   std::ostringstream line;
   line << "close reason=\"" << reason << "\" bytes_written=" << bytes_written_
        << " duration=" << seconds(Clock::now() - connected_at_) << "s";
@@ -482,6 +587,55 @@ void Session::arm_watchdog() {
     if (ec || self->closed_) return;
     self->on_watchdog();
   });
+}
+
+bool Session::client_reading(Clock::time_point now) {
+  // Writes complete as soon as the kernel takes the bytes, so a client that never reads is only
+  // seen in the socket: what it acknowledged (written minus the send queue) stops growing. At a
+  // low rate the kernel would otherwise hold the stream for it until the idle timeout.
+  int queued = 0;
+  if (::ioctl(socket_.native_handle(), TIOCOUTQ, &queued) != 0 || queued <= 0) {
+    unread_ = 0;
+    acked_progress_ = now;
+    return true;
+  }
+  unread_ = uint64_t(queued);
+  const uint64_t acked = bytes_written_ - std::min<uint64_t>(bytes_written_, unread_);
+  if (acked > acked_) {
+    acked_ = acked;
+    acked_progress_ = now;
+    return true;
+  }
+  return now - acked_progress_ <= shared_.options.write_timeout;
+}
+
+void Session::check_delivered_rate(Clock::time_point now) {
+  const ServerOptions& o = shared_.options;
+  // Only while the stream is waiting on the client (running with its KG table ready, or its
+  // end still queued), not when the server's own cap leaves a session less than the minimum.
+  const bool waiting = run_.active() ? bool(kg_after_) : !queue_.empty();
+  const bool measurable = waiting && o.min_bandwidth_bps > 0 &&
+                          (o.server_bandwidth_bps == 0 ||
+                           o.server_bandwidth_bps / std::max<size_t>(1, shared_.open_sessions.load()) >=
+                               o.min_bandwidth_bps);
+  if (!measurable) {
+    window_start_ = now;
+    window_bytes_ = bytes_written_;
+    return;
+  }
+  const double window = seconds(now - window_start_);
+  if (window < seconds(o.rate_window)) return;
+  const double bps = 8.0 * double(bytes_written_ - window_bytes_) / window;
+  if (bps < 0.5 * double(o.min_bandwidth_bps)) {
+    std::ostringstream message;
+    message << "the client took " << uint64_t(bps) << " bit/s over the last " << uint64_t(window)
+            << " s, below half the server's minimum of " << o.min_bandwidth_bps;
+    // Closed at once: an Error would wait behind the stream the client does not take.
+    close(message.str());
+    return;
+  }
+  window_start_ = now;
+  window_bytes_ = bytes_written_;
 }
 
 void Session::on_watchdog() {
@@ -498,10 +652,20 @@ void Session::on_watchdog() {
   if (!closing_) {
     if (!hello_done_ && now - connected_at_ > o.handshake_timeout) {
       fail(wire::Error::TIMEOUT, "no Hello within the handshake timeout");
-    } else if (reading_body_ && now - body_started_ > o.frame_timeout) {
-      fail(wire::Error::TIMEOUT, "frame body not received within the frame timeout");
+    } else if (reading_frame_ && now - frame_started_ > o.frame_timeout) {
+      fail(wire::Error::TIMEOUT, "frame not received within the frame timeout");
     } else if (!run_.active() && queue_.empty() && now - last_activity_ > o.idle_timeout) {
       fail(wire::Error::TIMEOUT, "idle for longer than the idle timeout");
+    } else if (o.max_session_time.count() > 0 && now - connected_at_ > o.max_session_time) {
+      fail(wire::Error::TIMEOUT, "session longer than the server's maximum of " +
+                                     std::to_string(o.max_session_time.count() / 1000) + " s");
+    } else if (!client_reading(now)) {
+      close("write timeout: the client stopped reading (" + std::to_string(unread_) +
+            " bytes unread in the socket)");
+      return;
+    } else {
+      check_delivered_rate(now);
+      if (!closed_) classify();
     }
   }
   if (!closed_) arm_watchdog();

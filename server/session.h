@@ -35,11 +35,20 @@ class Session : public std::enable_shared_from_this<Session> {
   void shutdown();
   // Thread-safe: refuses the session (too many) with Error{OVERLOADED}.
   void refuse(const std::string& message);
+  // Counts the session against its address's limit (ServerOptions::max_sessions_per_address);
+  // false when the address is at it. Before start(), from the accepting thread.
+  bool admit_address();
 
  private:
   // Reading.
   void read_header();
   void read_body(uint32_t length);
+  bool reserve_body(size_t bytes);  // grows body_ to `bytes`, within the server-wide cap
+  void release_body();
+  void classify();  // slow or fast (ServerOptions::reserved_sessions); may close the session
+  bool bandwidth_allowed(uint64_t bps);  // >= min_bandwidth_bps or 0; an Error otherwise
+  void check_delivered_rate(Clock::time_point now);
+  bool client_reading(Clock::time_point now);  // false: nothing acknowledged for write_timeout
   void on_message(const wire::ClientMessage& message);
   void on_hello(const wire::Hello& hello);
   void on_subscribe(const wire::Subscribe& subscribe);
@@ -78,12 +87,27 @@ class Session : public std::enable_shared_from_this<Session> {
   Clock::time_point connected_at_;
   Clock::time_point last_activity_;
 
-  // Reading state.
+  // Reading state. A frame (header and body) must arrive within frame_timeout of its first
+  // byte; body_ grows with the bytes received (accounted in ServerShared::read_buffer_bytes).
   std::array<uint8_t, 4> header_{};
+  size_t header_have_ = 0;
   std::vector<uint8_t> body_;
-  bool reading_body_ = false;
-  Clock::time_point body_started_;
+  size_t body_have_ = 0;
+  size_t body_accounted_ = 0;
+  bool reading_frame_ = false;
+  Clock::time_point frame_started_;
   bool hello_done_ = false;
+
+  // Abuse limits (ServerOptions): the address counted, the slow slot held, the delivered-rate
+  // window of the running stream.
+  std::string address_;
+  bool address_counted_ = false;
+  bool slow_ = false;
+  Clock::time_point no_run_since_;
+  Clock::time_point window_start_;
+  uint64_t window_bytes_ = 0;
+  uint64_t acked_ = 0, unread_ = 0;  // of bytes_written_, as the socket's send queue tells
+  Clock::time_point acked_progress_;
 
   // Write queue.
   std::deque<std::string> queue_;

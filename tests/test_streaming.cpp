@@ -9,6 +9,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstring>
+#include <filesystem>
 #include <future>
 #include <thread>
 
@@ -17,6 +18,7 @@
 
 #include "client/async_session.h"
 #include "client/fetch.h"
+#include "client/protocol.h"
 #include "client/stream_client.h"
 #include "codec/chunk_filter.h"
 #include "codec/decoder.h"
@@ -96,9 +98,11 @@ struct RawClient {
   asio::io_context io;
   tcp::socket socket{io};
 
-  explicit RawClient(uint16_t port, int receive_buffer = 0) {
+  // `source`: the loopback address to connect from (127.0.0.0/8 is all local).
+  explicit RawClient(uint16_t port, int receive_buffer = 0, const char* source = nullptr) {
     socket.open(tcp::v4());
     if (receive_buffer > 0) socket.set_option(asio::socket_base::receive_buffer_size(receive_buffer));
+    if (source) socket.bind({asio::ip::make_address(source), 0});
     socket.connect({asio::ip::make_address("127.0.0.1"), port});
     timeval tv{5, 0};  // no read in these tests may block for longer
     setsockopt(socket.native_handle(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
@@ -783,6 +787,219 @@ TEST_CASE("async sessions report an unreachable server and a peer that is not a 
   CHECK(unreachable.code() == ErrorCode::kIo);
   CHECK(bad.code() == ErrorCode::kParse);
   CHECK(Clock::now() - start < 5s);
+}
+
+// ------------------------------------------------------------------------- abuse (issue 17)
+
+namespace {
+
+size_t open_fds() {
+  size_t n = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator("/proc/self/fd")) ++n;
+  return n;
+}
+
+wire::ClientMessage subscribe_message(uint64_t bandwidth_bps) {
+  wire::ClientMessage m;
+  m.mutable_subscribe()->set_name("sample");
+  m.mutable_subscribe()->set_bandwidth_bps(bandwidth_bps);
+  return m;
+}
+
+// The next message that is not stream data (Welcome, Error, ...), or nullopt.
+std::optional<wire::ServerMessage> next_control(RawClient& raw) {
+  for (int i = 0; i < 1000; ++i) {
+    auto m = raw.receive();
+    if (!m || !(m->has_base() || m->has_chunk())) return m;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+TEST_CASE("length prefixes announcing 1 MiB cost kilobytes until the bytes come, within a server-wide cap",
+          "[streaming][abuse]") {
+  (void)catalog();  // encoded before the count: its threads are not this test's
+  const size_t fds_before = open_fds();
+  {
+    server::ServerOptions options = quiet_options();
+    options.max_read_buffer_bytes = 1u << 20;
+    options.max_sessions_per_address = 0;  // all 260 come from 127.0.0.1
+    server::Server srv(catalog(), options);
+    REQUIRE(srv.start().ok());
+    std::vector<std::unique_ptr<RawClient>> clients;
+    for (int i = 0; i < 200; ++i) {
+      clients.push_back(std::make_unique<RawClient>(srv.port()));
+      clients.back()->hello();
+      clients.back()->send_bytes(std::string("\x00\x10\x00\x00", 4));  // a 1 MiB frame, and nothing more
+    }
+    CHECK(eventually([&] { return srv.stats().read_buffer_bytes == 200 * 4096; }, 5s));
+    CHECK(srv.stats().sessions_active == 200);
+    // Announced: 200 MiB; held: 800 KiB. The cap (1 MiB) leaves room for 56 more.
+    for (int i = 0; i < 60; ++i) {
+      clients.push_back(std::make_unique<RawClient>(srv.port()));
+      // Past the cap the server may close before the second write: EPIPE is an answer here.
+      boost::system::error_code ec;
+      asio::write(clients.back()->socket, asio::buffer(wire::encode_frame(client::hello_message("t"))), ec);
+      asio::write(clients.back()->socket, asio::buffer("\x00\x10\x00\x00", 4), ec);
+    }
+    CHECK(eventually([&] { return any_reason_contains(srv, "receive buffers are full"); }, 5s));
+    CHECK(srv.stats().read_buffer_bytes <= options.max_read_buffer_bytes);
+    clients.resize(200);  // the cap is reached: the others below need a little room
+    CHECK(eventually([&] { return srv.stats().read_buffer_bytes == 200 * 4096; }, 5s));
+    // A body that really arrives is received whole and answered.
+    {
+      RawClient raw(srv.port());
+      raw.hello();
+      REQUIRE(raw.receive());  // Welcome
+      wire::ClientMessage m;
+      m.mutable_list_catalog();
+      std::string frame = wire::encode_frame(m);
+      raw.send_bytes(frame);
+      auto reply = raw.receive();
+      REQUIRE(reply);
+      CHECK(reply->has_catalog());
+    }
+    // A well-behaved client meanwhile.
+    auto r = client::fetch(fetch_options(srv.port()));
+    REQUIRE(r.ok());
+    CHECK(same_positions(reconstruct(*r), local_decode()));
+    clients.clear();
+    CHECK(eventually([&] { return srv.stats().sessions_active == 0; }, 5s));
+    CHECK(srv.stats().read_buffer_bytes == 0);
+  }
+  CHECK(open_fds() == fds_before);  // nothing leaked, server side or client side
+}
+
+TEST_CASE("a client dribbling a frame a byte at a time is cut off by the frame deadline", "[streaming][abuse]") {
+  server::ServerOptions options = quiet_options();
+  options.frame_timeout = 500ms;
+  server::Server srv(catalog(), options);
+  REQUIRE(srv.start().ok());
+  RawClient raw(srv.port());
+  raw.hello();
+  raw.send(subscribe_message(50'000));
+  const auto start = Clock::now();
+  boost::system::error_code ec;
+  for (int i = 0; i < 20 && !any_reason_contains(srv, "frame timeout"); ++i) {
+    asio::write(raw.socket, asio::buffer("\x00", 1), ec);  // a header that never completes
+    std::this_thread::sleep_for(200ms);
+  }
+  CHECK(any_reason_contains(srv, "frame not received within the frame timeout"));
+  CHECK(Clock::now() - start < 3s);
+}
+
+TEST_CASE("a bandwidth below the minimum is refused, and a stream the client does not take is closed",
+          "[streaming][abuse]") {
+  server::ServerOptions options = quiet_options();
+  options.min_bandwidth_bps = 8'000'000;
+  options.rate_window = 1s;
+  options.socket_send_buffer = 4096;  // so the kernel's buffers do not swallow the whole stream
+  server::Server srv(catalog(), options);
+  REQUIRE(srv.start().ok());
+  {
+    RawClient raw(srv.port());
+    raw.hello();
+    REQUIRE(raw.receive());  // Welcome
+    raw.send(subscribe_message(1));
+    auto m = raw.receive();
+    REQUIRE(m);
+    REQUIRE(m->has_error());
+    CHECK(m->error().code() == wire::Error::INVALID_ARGUMENT);
+    CHECK(m->error().message().find("below this server's minimum of 8000000") != std::string::npos);
+    CHECK_FALSE(m->error().fatal());
+    wire::ClientMessage update;
+    update.mutable_update_settings()->set_bandwidth_bps(1000);
+    raw.send(update);
+    auto again = raw.receive();
+    REQUIRE(again);
+    CHECK(again->error().code() == wire::Error::INVALID_ARGUMENT);
+  }
+  {
+    // Uncapped, but the client never reads: its small receive buffer fills, the stream crawls.
+    RawClient raw(srv.port(), 4096);
+    raw.hello();
+    raw.send(subscribe_message(0));
+    CHECK(eventually([&] { return any_reason_contains(srv, "bit/s over the last"); }, 6s));
+  }
+}
+
+TEST_CASE("no session outlives the maximum session time", "[streaming][abuse]") {
+  server::ServerOptions options = quiet_options();
+  options.max_session_time = 500ms;
+  server::Server srv(catalog(), options);
+  REQUIRE(srv.start().ok());
+  RawClient raw(srv.port());
+  raw.hello();
+  REQUIRE(raw.receive());  // Welcome
+  auto m = raw.receive();
+  REQUIRE(m);
+  CHECK(m->error().code() == wire::Error::TIMEOUT);
+  CHECK(m->error().message().find("maximum") != std::string::npos);
+}
+
+TEST_CASE("sessions per client address are limited; other addresses are served", "[streaming][abuse]") {
+  server::ServerOptions options = quiet_options();
+  options.max_sessions_per_address = 3;
+  server::Server srv(catalog(), options);
+  REQUIRE(srv.start().ok());
+  std::vector<std::unique_ptr<RawClient>> held;
+  for (int i = 0; i < 3; ++i) {
+    held.push_back(std::make_unique<RawClient>(srv.port(), 0, "127.0.0.2"));
+    held.back()->hello();
+    REQUIRE(held.back()->receive());  // Welcome
+  }
+  RawClient fourth(srv.port(), 0, "127.0.0.2");
+  auto refused = fourth.receive();
+  REQUIRE(refused);
+  CHECK(refused->error().code() == wire::Error::OVERLOADED);
+  CHECK(refused->error().message().find("from this address") != std::string::npos);
+  auto r = client::fetch(fetch_options(srv.port()));  // from 127.0.0.1
+  REQUIRE(r.ok());
+  CHECK(r->reason == wire::EndOfStream::COMPLETE);
+  held.pop_back();  // a slot of 127.0.0.2 comes free
+  CHECK(eventually([&] {
+    RawClient again(srv.port(), 0, "127.0.0.2");
+    again.hello();
+    auto m = again.receive();
+    return m && m->has_welcome();
+  }, 3s));
+}
+
+TEST_CASE("slow sessions cannot take the reserved slots: a flood of them does not lock others out",
+          "[streaming][abuse]") {
+  server::ServerOptions options = quiet_options();
+  options.max_sessions = 10;
+  options.reserved_sessions = 4;  // at most 6 slow sessions
+  options.handshake_timeout = 300ms;
+  server::Server srv(catalog(), options);
+  REQUIRE(srv.start().ok());
+  // Ten idle sessions (Hello, then nothing) from ten addresses: before, they held every slot.
+  std::vector<std::unique_ptr<RawClient>> flood;
+  for (int i = 0; i < 10; ++i) {
+    const std::string source = "127.0.1." + std::to_string(i + 1);
+    flood.push_back(std::make_unique<RawClient>(srv.port(), 0, source.c_str()));
+    flood.back()->hello();
+  }
+  CHECK(eventually([&] { return srv.stats().sessions_active == 6; }, 5s));
+  CHECK(srv.stats().slow_sessions == 6);
+  CHECK(any_reason_contains(srv, "too many slow sessions"));
+  // A slow subscription is refused too while the slow slots are taken...
+  {
+    RawClient slow(srv.port(), 0, "127.0.2.1");
+    slow.hello();
+    slow.send(subscribe_message(50'000));
+    auto m = next_control(slow);  // Welcome
+    REQUIRE(m);
+    auto e = next_control(slow);
+    REQUIRE(e);
+    CHECK(e->error().code() == wire::Error::OVERLOADED);
+  }
+  // ... and a client streaming at full speed is served.
+  auto r = client::fetch(fetch_options(srv.port()));
+  REQUIRE(r.ok());
+  CHECK(r->reason == wire::EndOfStream::COMPLETE);
+  CHECK(same_positions(reconstruct(*r), local_decode()));
 }
 
 #endif  // proto built
