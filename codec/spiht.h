@@ -326,10 +326,12 @@ class SpihtDecoder {
   // Mirrors encode_plane (same planes in the same order). Source: get_bit(int context) and
   // exhausted(). Returns false if the source ran out mid-pass: the state stays a valid coarser
   // reconstruction (every decision read before the end is applied) and no further plane may
-  // be decoded (later calls return false).
+  // be decoded (later calls return false). The plane comes from the stream (MAPS), so one
+  // outside 0..31 (magnitudes are 32-bit: a shift by it would be undefined) also returns false
+  // and ends the block.
   template <class Source>
   bool decode_plane(int plane, Source& in, const SpihtDecoder* reference = nullptr) {
-    assert(plane >= 0 && plane < 32);
+    if (plane < 0 || plane >= 32) failed_ = true;
     if (failed_ || plane >= last_plane_) return false;
     last_plane_ = plane;
     DecoderIo<Source> io{*this, in, plane};

@@ -289,6 +289,20 @@ TEST_CASE("spiht decoding stops for good after running out", "[spiht]") {
   CHECK_FALSE(dec.decode_plane(p > 0 ? p - 1 : 0, src));
 }
 
+TEST_CASE("spiht: a plane from the stream outside 0..31 ends the block instead of shifting past 32 bits",
+          "[spiht]") {
+  const std::vector<uint8_t> bits(64, 0xA5);
+  for (int plane : {40, 32, -1}) {
+    RawBitReader src(bits.data(), bits.size());
+    SpihtDecoder dec(40, 3);
+    CHECK_FALSE(dec.decode_plane(plane, src));
+    CHECK_FALSE(dec.decode_plane(3, src));  // and no later plane is decoded
+    std::vector<int32_t> out(120, 7);
+    dec.reconstruct(out.data());
+    CHECK(std::all_of(out.begin(), out.end(), [](int32_t x) { return x == 0; }));
+  }
+}
+
 TEST_CASE("spiht decoders side by side in one buffer decode like decoders owning their memory", "[spiht]") {
   // As in a stream: blocks of several sizes (odd ones too, for the alignment of the next
   // block), coded and decoded interleaved plane by plane.
