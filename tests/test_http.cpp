@@ -330,15 +330,16 @@ TEST_CASE("http: mocast-fetch over HTTP writes what it gets over TCP and reports
   }
 
   // The file changes while a slow fetch runs: its ETag no longer matches.
+  // (The progress lines on stdout tell when the base is in: the --log file appears only when
+  // the fetch ends, common/atomic_file.h.)
   const fs::path target = ng.root() / "sample.mocast";
-  const std::string log = (ng.dir() / "changed.csv").string();
   std::vector<std::string> argv{std::string(MOCAST_BINARY_DIR) + "/client/mocast-fetch", ng.url("sample.mocast"),
-                                "--bandwidth", "400k", "--log", log};
+                                "--bandwidth", "400k"};
   const std::string out = (ng.dir() / "changed.out").string();
   const pid_t pid = spawn(argv, out);
   const auto deadline = Clock::now() + 20s;
-  while (slurp(log).find("\n0,") == std::string::npos && Clock::now() < deadline) std::this_thread::sleep_for(10ms);
-  REQUIRE(slurp(log).find("\n0,") != std::string::npos);  // the base arrived
+  while (slurp(out).find("base ") == std::string::npos && Clock::now() < deadline) std::this_thread::sleep_for(10ms);
+  REQUIRE(slurp(out).find("base ") != std::string::npos);  // the base arrived
   utimbuf times{1000000000, 1000000000};
   REQUIRE(utime(target.c_str(), &times) == 0);  // nginx's ETag is mtime-size
   const int code = wait_exit(pid, 30s);

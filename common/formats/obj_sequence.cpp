@@ -440,6 +440,17 @@ StatusOr<Animation> read_obj_sequence(const std::string& path, const ReadOptions
     return make_error(ErrorCode::kInvalid, files[0] + ": the first frame has no vertices");
   }
   MOCAST_RETURN_IF_ERROR(check_animation_size(first.num_vertices(), files.size(), options.limits, path));
+  // Every frame must be able to hold the first frame's vertices ("v 0 0 0" is 7 bytes at the
+  // least) before positions for all of them are allocated.
+  for (size_t i = 1; i < files.size(); ++i) {
+    std::error_code ec;
+    const uintmax_t bytes = fs::file_size(files[i], ec);
+    if (!ec && bytes < uintmax_t(first.num_vertices()) * 7) {
+      return make_error(ErrorCode::kInvalid, files[i] + ": " + std::to_string(bytes) + " bytes cannot hold the " +
+                                                 std::to_string(first.num_vertices()) +
+                                                 " vertices of the first frame");
+    }
+  }
   Animation anim;
   anim.name = sequence_name(path);
   anim.source_format = "obj-sequence";
