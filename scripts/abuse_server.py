@@ -126,9 +126,10 @@ def describe(body):
     return "error:" + ERRORS.get(code, str(code))
 
 
-def answers(sock, timeout, stop_at_data=True):
-    """The server's messages until it closes, `timeout` passes, or (stop_at_data) stream data
-    comes: a list of describe() strings, 'closed' appended when the server closed."""
+def answers(sock, timeout, stop_at_data=True, want=None):
+    """The server's messages until it closes, `timeout` passes, `want` messages came, or
+    (stop_at_data) stream data comes: a list of describe() strings, 'closed' appended when the
+    server closed."""
     out, buf = [], b""
     sock.settimeout(0.2)
     deadline = time.time() + timeout
@@ -151,6 +152,8 @@ def answers(sock, timeout, stop_at_data=True):
             out.append(describe(buf[4:4 + n]))
             buf = buf[4 + n:]
             if stop_at_data and out[-1] in ("base", "chunk"):
+                return out
+            if want is not None and len(out) >= want:
                 return out
     return out
 
@@ -188,6 +191,21 @@ class Server:
         self.port = int(endpoint.rsplit(":", 1)[1])
         self.peak = 0
         self._sampling = False
+
+    def log_mark(self):
+        self.log.flush()
+        return os.path.getsize(self.log.name)
+
+    def close_reasons(self, mark):
+        """The close reasons the server logged since `mark` (a log_mark())."""
+        out = []
+        with open(self.log.name, errors="replace") as f:
+            f.seek(mark)
+            for line in f:
+                i = line.find('close reason="')
+                if i >= 0:
+                    out.append(line[i + 14:line.find('"', i + 14)])
+        return out
 
     def rss_mib(self):
         try:
@@ -286,14 +304,14 @@ def count(outcomes):
     return ", ".join(f"{k} x{v}" for k, v in sorted(tally.items(), key=lambda kv: -kv[1]))
 
 
-def one_shot(port, payload, n, expect):
-    """n connections sending `payload`; each one's answers."""
+def one_shot(port, payload, n, expect, want=None):
+    """n connections sending `payload`; each one's answers (up to `want` messages)."""
     outcomes = []
     for i in range(n):
         s = connect(port)
         try:
             s.sendall(payload)
-            outcomes.append(answers(s, 5))
+            outcomes.append(answers(s, 5, want=want))
         except OSError:
             outcomes.append(["closed"])
         finally:
@@ -327,12 +345,12 @@ def case_wrong_version(port, args):
 
 def case_unknown_name(port, args):
     return one_shot(port, hello() + subscribe("no-such-sequence"), 200,
-                    lambda o: o[:2] == ["welcome", "error:UNKNOWN_SEQUENCE"])
+                    lambda o: o[:2] == ["welcome", "error:UNKNOWN_SEQUENCE"], want=2)
 
 
 def case_resume_beyond(port, args):
     return one_shot(port, hello() + subscribe(resume=10**6), 200,
-                    lambda o: o[:2] == ["welcome", "error:INVALID_ARGUMENT"])
+                    lambda o: o[:2] == ["welcome", "error:INVALID_ARGUMENT"], want=2)
 
 
 def case_bad_settings(port, args):
@@ -344,7 +362,7 @@ def case_bad_settings(port, args):
         payload = (bad + fine)[i % 6]
         s = connect(port)
         s.sendall(hello() + payload)
-        o = answers(s, 5)
+        o = answers(s, 5, want=2)
         s.close()
         outcomes.append(o)
         want = "error:INVALID_ARGUMENT" if i % 6 < 4 else "base"
@@ -373,14 +391,17 @@ def case_dribble(port, args):
         s.setblocking(False)
         sel.register(s, selectors.EVENT_READ)
     next_byte = start
+    dribble = b"\x00\x00\x01\x00" + b"\x0a" * 256  # a frame of 256 bytes, a byte a second
+    sent = 0
     while len(closed_at) < n and time.time() - start < 40:
         if time.time() >= next_byte:
             for s in socks:
                 if s not in closed_at:
                     try:
-                        s.send(b"\x00")
+                        s.send(dribble[sent:sent + 1])
                     except OSError:
                         closed_at[s] = time.time() - start
+            sent += 1
             next_byte += 1.0
         for key, _ in sel.select(timeout=0.1):
             try:
@@ -400,30 +421,22 @@ def case_dribble(port, args):
     return n, f"{len(times)} of {n} cut off, after {times[0]:.1f}-{times[-1]:.1f} s" if times else "none cut off", ok
 
 
-def case_never_reads(port, args):
+def case_never_reads(port, args, server):
+    """Subscribers that never read. The client cannot see the close (the server's FIN waits
+    behind the data it does not take), so the server's log tells."""
     n = 20
+    mark = server.log_mark()
     socks = [connect(port, rcvbuf=4096) for _ in range(n)]
     for s in socks:
         s.sendall(hello() + subscribe())
     start = time.time()
-    closed = {}
-    while len(closed) < n and time.time() - start < 40:
-        for s in socks:
-            if s in closed:
-                continue
-            # Peeking does not read the stream: the receive buffer stays full. A RST/FIN shows
-            # as an error or as the end of the (full) buffer only, so ask the kernel instead.
-            try:
-                info = s.getsockopt(socket.IPPROTO_TCP, socket.TCP_INFO, 8)
-                if info[0] in (7, 8):  # TCP_CLOSE, TCP_CLOSE_WAIT: the server closed
-                    closed[s] = time.time() - start
-            except OSError:
-                closed[s] = time.time() - start
-        time.sleep(0.2)
+    closed = 0
+    while closed < n and time.time() - start < 40:
+        time.sleep(0.5)
+        closed = sum(1 for r in server.close_reasons(mark) if "stopped reading" in r or "bit/s over" in r)
+    seconds = time.time() - start
     close_all(socks)
-    times = sorted(closed.values())
-    ok = len(times) == n
-    return n, f"{len(times)} of {n} closed, after {times[0]:.1f}-{times[-1]:.1f} s" if times else "none closed", ok
+    return n, f"{closed} of {n} closed by the server within {seconds:.1f} s", closed == n
 
 
 def hold(port, n, payload, seconds, sources=False):
@@ -569,6 +582,18 @@ CASES = [
 ]
 
 
+def tally_reasons(reasons):
+    """'client closed the connection x200; ...': the three commonest, numbers as N (the
+    well-behaved fetches' own sessions are among them)."""
+    import re
+    tally = {}
+    for r in reasons:
+        key = re.sub(r"[0-9]+(\.[0-9]+)?", "N", r)
+        tally[key] = tally.get(key, 0) + 1
+    top = sorted(tally.items(), key=lambda kv: -kv[1])[:3]
+    return "; ".join(f"{k} x{v}" for k, v in top) or "-"
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--build", default="build")
@@ -597,10 +622,11 @@ def main():
     base_fds = server.fds()
     for name, fn, what in chosen:
         rss_before, fds_before = server.rss_mib(), server.settled_fds(base_fds)
+        mark = server.log_mark()
         server.sample_peak()
         fetcher.start()
         started = time.time()
-        if name in ("announce", "sigterm"):
+        if name in ("announce", "sigterm", "never-reads"):
             n, result, ok = fn(server.port, args, server)
         else:
             n, result, ok = fn(server.port, args)
@@ -622,16 +648,17 @@ def main():
         fd_ok = name == "sigterm" or fds_after <= fds_before
         row_ok = ok and fetch_ok and fd_ok and len(fetches) > 0
         all_ok = all_ok and row_ok
-        rows.append((name, n, result, f"{good}/{len(fetches)}", f"{median:.2f}", f"{worst:.2f}",
+        closes = tally_reasons(server.close_reasons(mark))
+        rows.append((name, n, result, closes, f"{good}/{len(fetches)}", f"{median:.2f}", f"{worst:.2f}",
                      f"{rss_before:.0f}/{peak:.0f}/{rss_after:.0f}", f"{fds_before}/{fds_after}",
                      "ok" if row_ok else "FAIL"))
         print(f"  {name}: {result}; fetches {good}/{len(fetches)}, median {median:.2f} s", flush=True)
     if server.proc.poll() is None:
         netlab.stop(server.proc)
     print()
-    print("| case | count | result | fetches ok | fetch median s | fetch max s | server RSS MiB before/peak/after "
-          "| server fds before/after | |")
-    print("|---|---:|---|---:|---:|---:|---|---|---|")
+    print("| case | count | result | server's closes (top 3) | fetches ok | fetch median s | fetch max s "
+          "| server RSS MiB before/peak/after | server fds before/after | |")
+    print("|---|---:|---|---|---:|---:|---:|---|---|---|")
     for r in rows:
         print("| " + " | ".join(str(x) for x in r) + " |")
     print(f"\nload average at the end {os.getloadavg()[0]:.1f}; server log: {server.log.name}")
