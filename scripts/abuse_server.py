@@ -463,8 +463,25 @@ def hold(port, n, payload, seconds, sources=False):
 
 def case_idle(port, args):
     seconds = 5 if args.quick else 20
-    refused = hold(port, 1000, hello(), seconds)
-    return 1000, f"held {seconds} s, {refused} closed by the server", True
+    refused = hold(port, 1000, hello(), seconds, sources=True)
+    return 1000, f"from 1,000 addresses, held {seconds} s, {refused} closed by the server", True
+
+
+def case_one_address(port, args):
+    """1,000 connections from one address (not the fetch's): the per-address limit."""
+    seconds = 5 if args.quick else 20
+    socks, refused = [], 0
+    for i in range(1000):
+        s = connect(port, "127.0.0.2")
+        s.sendall(hello())
+        socks.append(s)
+    time.sleep(seconds)
+    for s in socks:
+        o = answers(s, 0.05, want=2)
+        if any(x == "error:OVERLOADED" for x in o):
+            refused += 1
+    close_all(socks)
+    return 1000, f"from 127.0.0.2: {1000 - refused} held, {refused} OVERLOADED", refused > 0
 
 
 def case_churn(port, args):
@@ -491,9 +508,9 @@ def case_churn(port, args):
 def case_announce(port, args, server):
     seconds = 5 if args.quick else 15
     before = server.rss_mib()
-    refused = hold(port, 1000, hello() + b"\x00\x10\x00\x00", seconds)
-    return 1000, f"1 MiB announced each (1000 MiB in all), RSS +{server.peak - before:.0f} MiB at most, " \
-                 f"{refused} closed by the server", server.peak - before < 100
+    refused = hold(port, 1000, hello() + b"\x00\x10\x00\x00", seconds, sources=True)
+    return 1000, f"from 1,000 addresses, 1 MiB announced each (1000 MiB in all), RSS +{server.peak - before:.0f} " \
+                 f"MiB at most, {refused} closed by the server", server.peak - before < 100
 
 
 def case_slow_flood(port, args):
@@ -575,6 +592,7 @@ CASES = [
     ("dribble", case_dribble, "subscribe, then one byte per second"),
     ("never-reads", case_never_reads, "subscribe uncapped, never read (4 KB receive buffer)"),
     ("idle", case_idle, "1,000 idle connections"),
+    ("one-address", case_one_address, "1,000 connections from one address"),
     ("churn", case_churn, "connect/disconnect churn"),
     ("announce", case_announce, "1,000 connections announcing a 1 MiB frame, nothing more"),
     ("slow-flood", case_slow_flood, "4,100 sessions at the 16 kbit/s minimum from 4,100 addresses"),
