@@ -441,6 +441,30 @@ void segment_cluster(const Animation& anim, const MotionFeatures& mf, const Vert
     cl.segments[s].mean_strength =
         sum[s] / (double(cl.segments[s].vertices.size()) * double(cl.frames.size()));
   }
+  // Groups: the k-means segment each coded segment mostly came from.
+  constexpr uint32_t kNone = UINT32_MAX;
+  std::vector<uint32_t> group_of_label(size_t(segments), kNone);
+  cl.group_of_segment.assign(count, 0);
+  cl.groups.clear();
+  for (uint32_t s = 0; s < count; ++s) {
+    std::vector<uint32_t> votes(size_t(segments), 0);
+    for (uint32_t v : cl.segments[s].vertices) ++votes[km.labels[v]];
+    const uint32_t label = uint32_t(std::max_element(votes.begin(), votes.end()) - votes.begin());
+    if (group_of_label[label] == kNone) {
+      group_of_label[label] = uint32_t(cl.groups.size());
+      cl.groups.emplace_back();
+    }
+    cl.group_of_segment[s] = group_of_label[label];
+    cl.groups[group_of_label[label]].segments.push_back(s);
+  }
+  for (SegmentGroup& group : cl.groups) {
+    double total = 0, vertices = 0;
+    for (uint32_t s : group.segments) {
+      total += sum[s];
+      vertices += double(cl.segments[s].vertices.size());
+    }
+    group.mean_strength = total / (vertices * double(cl.frames.size()));
+  }
 }
 
 // =============================================================================================
@@ -449,7 +473,7 @@ void segment_cluster(const Animation& anim, const MotionFeatures& mf, const Vert
 void assign_motion_classes(AnalysisResult& r, const AnalysisOptions& o) {
   std::vector<double> all;
   for (const Cluster& c : r.clusters)
-    for (const Segment& s : c.segments) all.push_back(s.mean_strength);
+    for (const SegmentGroup& g : c.groups) all.push_back(g.mean_strength);
   std::sort(all.begin(), all.end());
   double steady = 0, drastic = 0;
   if (!all.empty()) {
@@ -462,10 +486,11 @@ void assign_motion_classes(AnalysisResult& r, const AnalysisOptions& o) {
   r.steady_threshold = steady;
   r.drastic_threshold = drastic;
   for (Cluster& c : r.clusters) {
-    for (Segment& s : c.segments) {
-      s.motion_class = s.mean_strength >= drastic ? MotionClass::kDrastic
-                       : s.mean_strength < steady ? MotionClass::kSteady
+    for (SegmentGroup& g : c.groups) {
+      g.motion_class = g.mean_strength >= drastic ? MotionClass::kDrastic
+                       : g.mean_strength < steady ? MotionClass::kSteady
                                                   : MotionClass::kGentle;
+      for (uint32_t s : g.segments) c.segments[s].motion_class = g.motion_class;
     }
   }
 }

@@ -61,11 +61,11 @@ struct AnalysisOptions {
   int kmeans_iterations = 100;  // Lloyd iterations per restart, >= 1
   uint64_t seed = 1;
   int threads = 0;  // 0 = hardware concurrency; results do not depend on it
-  // Motion class thresholds on a segment's mean strength (mean |R| over its vertices and the
-  // cluster's frames); negative = tertiles of the distribution over all (cluster, segment)
+  // Motion class thresholds on a segment group's mean strength (mean |R| over its vertices and
+  // the cluster's frames); negative = tertiles of the distribution over all (cluster, group)
   // pairs, each pair counted once (unweighted by size). With the n strengths sorted
   // ascending as v, the steady bound is v[n / 3] and the drastic bound v[2n / 3]; when all
-  // strengths are equal every segment is drastic (the safe choice: nothing is skipped). If an
+  // strengths are equal every group is drastic (the safe choice: nothing is skipped). If an
   // explicit threshold leaves drastic < steady, the steady bound is lowered to the drastic one.
   double drastic_threshold = -1;  // mean strength >= this: drastic
   double steady_threshold = -1;   // mean strength < this: steady; between: gentle
@@ -90,12 +90,25 @@ struct Segment {
   MotionClass motion_class = MotionClass::kDrastic;
 };
 
+// The coded segments that came from one k-means segment of a cluster (its connected pieces and
+// the size bound's halves): parts that move alike, which the codec gives one temporal basis
+// (codec/stream_layout.h). Motion classes are assigned per group and inherited by its segments.
+struct SegmentGroup {
+  std::vector<uint32_t> segments;  // ascending indices into Cluster::segments
+  double mean_strength = 0;        // mean |R| over the group's vertices and cluster frames
+  MotionClass motion_class = MotionClass::kDrastic;
+};
+
 // Clusters are numbered by their smallest frame (cluster 0 holds frame 0); k-means clusters
 // that end up empty (fewer distinct frames than K) are dropped.
 struct Cluster {
   std::vector<uint32_t> frames;             // ascending frame indices
   std::vector<uint32_t> segment_of_vertex;  // N entries, index into segments
   std::vector<Segment> segments;
+  // Group of each segment: the k-means segment holding most of its vertices (ties: the lower
+  // k-means label), groups numbered by their first segment.
+  std::vector<uint32_t> group_of_segment;
+  std::vector<SegmentGroup> groups;
 };
 
 struct StageTimes {
@@ -122,7 +135,7 @@ MotionFeatures compute_motion_features(const Animation& anim, double lambda = 0.
 // Automatic K (used when options.clusters == 0): the frame k-means (same seeding and
 // restarts as analyze) is run for K in [2, min(8, F / 8)] and the K with the highest mean
 // silhouette wins (ties: the smaller K). Returns 1 when that range is empty (F < 16) or all
-// frames have identical features. The encoder codes this K and K = 1 and keeps the better.
+// frames have identical features. (The encoder uses K = 1 unless asked for another K.)
 int choose_clusters(const MotionFeatures& features, const AnalysisOptions& options);
 
 // Automatic S of analyze() (used when options.segments == 0): round(N / 600) clamped to

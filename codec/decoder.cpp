@@ -45,15 +45,24 @@ struct ProgressiveDecoder::State {
   std::vector<int64_t> reference_of_block;  // reference_block()
   std::vector<ContextProbabilities> lane_models;  // per lane: carried from chunk to chunk
   std::vector<std::vector<double>> rank_weights;  // per cluster: temporal_weights
+  // Per group: its decoded temporal factor, k x 3F (row j: mode j's trajectory divided by its
+  // scale), rebuilt when a temporal block of the group changed.
+  std::vector<Eigen::MatrixXf> directions;
+  std::vector<bool> group_dirty;
   std::vector<bool> segment_dirty;
+  // Per group: the blocks of one mode and how many of them are temporal; per segment: its
+  // position among its group's segments.
+  std::vector<uint32_t> blocks_per_mode, temporal_blocks;
+  std::vector<uint32_t> position_in_group;
   // F * N * 3 in the output vertex numbering; allocated by the first reconstruct().
   std::vector<float> positions;
   // Working memory of reconstruct_segment(), one per reconstruction thread, sized for the
   // largest segment and kept: allocated per segment it would be faulted in again every time.
   struct SynthesisScratch {
     std::vector<float> synthesis;       // n x 3F, column-major
-    std::vector<float> spectrum;        // n x 3, column-major
-    std::vector<int32_t> coefficients;  // n * 3
+    std::vector<float> factor;          // n x k, column-major: the spatial factor
+    std::vector<float> spectrum;        // n x k, column-major: its GFT spectrum
+    std::vector<int32_t> coefficients;  // one block
   };
   std::vector<SynthesisScratch> scratch;
   uint64_t next_unit = 0;
@@ -61,9 +70,14 @@ struct ProgressiveDecoder::State {
   bool ended = false;
   DecoderTimes times;
 
-  std::vector<uint32_t> first_block_of_segment;
-
   Status decode_chunk_payload(const uint8_t* payload, size_t size, bool truncated);
+  uint32_t spatial_block(uint32_t segment, uint32_t mode) const {
+    const uint32_t g = layout.segments[segment].group;
+    return layout.first_block_of_group[g] + mode * blocks_per_mode[g] + temporal_blocks[g] + position_in_group[segment];
+  }
+  // The temporal factor of group g from the temporal blocks `take` accepts.
+  template <class Take>
+  Eigen::MatrixXf synthesise_directions(uint32_t g, Take take) const;
   void reconstruct_segment(uint32_t segment, SynthesisScratch& scratch);
   void update_positions();
   void describe(Animation& out) const;
@@ -126,15 +140,14 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
   }
   s->basis_build = std::make_unique<SharedBasesBuild>(s->adjacency, s->layout.segment_vertices(), *s->pool);
 
-  auto block_size = [&](const Block& block) { return uint32_t(s->layout.segments[block.segment].vertices.size()); };
   size_t block_bytes = 0;
-  for (const Block& block : s->layout.blocks) block_bytes += SpihtDecoder::storage_bytes(block_size(block), 3);
+  for (const Block& block : s->layout.blocks) block_bytes += SpihtDecoder::storage_bytes(block.size, block.channels());
   s->block_memory = ZeroedBuffer(block_bytes);
   s->blocks.reserve(s->layout.blocks.size());
   uint8_t* memory = s->block_memory.data();
   for (const Block& block : s->layout.blocks) {
-    s->blocks.emplace_back(block_size(block), 3, memory);
-    memory += SpihtDecoder::storage_bytes(block_size(block), 3);
+    s->blocks.emplace_back(block.size, block.channels(), memory);
+    memory += SpihtDecoder::storage_bytes(block.size, block.channels());
   }
   for (uint32_t b = 0; b < s->layout.blocks.size(); ++b) {
     s->lane_of_block.push_back(lane_of_block(s->layout, s->layout.blocks[b]));
@@ -142,9 +155,19 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
   }
   s->lane_models.assign(kLaneCount, ContextProbabilities(kSpihtContextCount, RangeEncoder::kProbInit));
   for (const auto& frames : s->layout.cluster_frames) s->rank_weights.push_back(temporal_weights(uint32_t(frames.size())));
+  const size_t group_count = s->layout.groups.size();
+  s->directions.resize(group_count);
+  s->group_dirty.assign(group_count, true);
   s->segment_dirty.assign(s->layout.segments.size(), true);
-  s->first_block_of_segment.assign(s->layout.segments.size(), 0);
-  for (uint32_t b = uint32_t(s->layout.blocks.size()); b-- > 0;) s->first_block_of_segment[s->layout.blocks[b].segment] = b;
+  s->position_in_group.assign(s->layout.segments.size(), 0);
+  for (uint32_t g = 0; g < group_count; ++g) {
+    const CodedGroup& group = s->layout.groups[g];
+    uint32_t levels = 0;
+    for (int level = 0; level <= kMaxSkipLevel; ++level) levels += !level_ranks(s->layout.frames_of_group(g), level).empty();
+    s->temporal_blocks.push_back(levels);
+    s->blocks_per_mode.push_back(levels + uint32_t(group.segments.size()));
+    for (uint32_t i = 0; i < group.segments.size(); ++i) s->position_in_group[group.segments[i]] = i;
+  }
 
   const SectionEntry& base_chunk = s->index.sections[s->index.chunk_sections[0]];
   MOCAST_RETURN_IF_ERROR(s->decode_chunk_payload(section_data(data, base_chunk), size_t(base_chunk.length), false));
@@ -201,7 +224,12 @@ Status ProgressiveDecoder::State::decode_chunk_payload(const uint8_t* payload, s
         const int64_t reference = reference_of_block[unit.block];
         const bool complete =
             blocks[unit.block].decode_plane(unit.plane, source, reference >= 0 ? &blocks[size_t(reference)] : nullptr);
-        segment_dirty[layout.blocks[unit.block].segment] = true;
+        const Block& block = layout.blocks[unit.block];
+        if (block.kind == BlockKind::kTemporal) {
+          group_dirty[block.group] = true;
+        } else {
+          segment_dirty[block.segment] = true;
+        }
         if (!complete) {
           // The bytes ran out inside a unit: a truncated transfer decodes as far as it went
           // and the stream ends; a whole lane that does so is malformed.
@@ -264,31 +292,65 @@ const std::vector<RdEntry>& ProgressiveDecoder::rd_table() const { return state_
 const DecoderTimes& ProgressiveDecoder::times() const { return state_->times; }
 const std::vector<uint32_t>& ProgressiveDecoder::triangles() const { return state_->output_triangles; }
 
+template <class Take>
+Eigen::MatrixXf ProgressiveDecoder::State::synthesise_directions(uint32_t g, Take take) const {
+  const CodedGroup& group = layout.groups[g];
+  const uint32_t count = layout.frames_of_group(g);
+  const auto& weights = rank_weights[group.cluster];
+  const uint32_t modes = uint32_t(group.sigma.size());
+  Eigen::MatrixXf h = Eigen::MatrixXf::Zero(modes, 3 * Eigen::Index(count));
+  std::vector<int32_t> coefficients;
+  std::vector<std::vector<uint32_t>> ranks(size_t(kMaxSkipLevel) + 1);
+  for (int level = 0; level <= kMaxSkipLevel; ++level) ranks[size_t(level)] = level_ranks(count, level);
+  for (uint32_t j = 0; j < modes; ++j) {
+    for (uint32_t t = 0; t < temporal_blocks[g]; ++t) {
+      const uint32_t b = layout.first_block_of_group[g] + j * blocks_per_mode[g] + t;
+      const Block& block = layout.blocks[b];
+      if (!take(block) || layout.block_top_plane[b] < 0) continue;
+      coefficients.resize(size_t(block.size) * 3);
+      blocks[b].reconstruct(coefficients.data());
+      const std::vector<uint32_t>& at = ranks[size_t(block.level)];
+      for (size_t i = 0; i < at.size(); ++i) {
+        const double scale = header.step / weights[at[i]];
+        for (int a = 0; a < 3; ++a) h(j, 3 * at[i] + a) = float(double(coefficients[3 * i + size_t(a)]) * scale);
+      }
+    }
+  }
+  temporal_inverse(Eigen::Map<Eigen::MatrixXf>(h.data(), h.rows(), h.cols()), count);
+  for (uint32_t j = 0; j < modes; ++j) h.row(j) *= float(1.0 / group.sigma[j]);
+  return h;
+}
+
 double ProgressiveDecoder::skipped_energy(const FrameSkip& skip) const {
   const State& s = *state_;
   double energy = 0;
   std::vector<int32_t> coefficients;
-  for (uint32_t seg = 0; seg < s.layout.segments.size(); ++seg) {
-    const uint32_t n = uint32_t(s.layout.segments[seg].vertices.size());
-    const uint32_t ranks = uint32_t(s.layout.cluster_frames[s.layout.segments[seg].cluster].size());
-    const auto& weights = s.rank_weights[s.layout.segments[seg].cluster];
-    const uint32_t first_block = s.first_block_of_segment[seg];
-    Eigen::MatrixXd skipped = Eigen::MatrixXd::Zero(n, 3 * Eigen::Index(ranks));
+  for (uint32_t g = 0; g < s.layout.groups.size(); ++g) {
+    const CodedGroup& group = s.layout.groups[g];
+    const uint32_t modes = uint32_t(group.sigma.size());
     bool any = false;
-    for (uint32_t r = 0; r < ranks; ++r) {
-      const uint32_t b = first_block + r;
-      if (is_block_sent(s.layout, s.layout.blocks[b], skip)) continue;
-      coefficients.resize(size_t(n) * 3);
-      s.blocks[b].reconstruct(coefficients.data());
-      const double scale = s.header.step / weights[r];
-      for (uint32_t i = 0; i < n; ++i) {
-        for (int k = 0; k < 3; ++k) skipped(i, 3 * r + k) = double(coefficients[size_t(i) * 3 + size_t(k)]) * scale;
+    for (uint32_t j = 0; j < modes && !any; ++j) {
+      for (uint32_t t = 0; t < s.temporal_blocks[g]; ++t) {
+        any |= !is_block_sent(s.layout, s.layout.blocks[s.layout.first_block_of_group[g] + j * s.blocks_per_mode[g] + t], skip);
       }
-      any = true;
     }
     if (!any) continue;
-    temporal_inverse(skipped, ranks);
-    energy += skipped.squaredNorm();
+    // The part of the decoded trajectories the session does not receive, and the Gram matrix of
+    // the spatial factor (the GFT is orthonormal: spectra carry the energy).
+    const Eigen::MatrixXd missing =
+        s.synthesise_directions(g, [&](const Block& block) { return !is_block_sent(s.layout, block, skip); }).cast<double>();
+    Eigen::MatrixXd gram = Eigen::MatrixXd::Zero(modes, modes);
+    for (uint32_t seg : group.segments) {
+      const uint32_t n = uint32_t(s.layout.segments[seg].vertices.size());
+      Eigen::MatrixXd factor(n, modes);
+      for (uint32_t j = 0; j < modes; ++j) {
+        coefficients.resize(n);
+        s.blocks[s.spatial_block(seg, j)].reconstruct(coefficients.data());
+        for (uint32_t i = 0; i < n; ++i) factor(i, j) = double(coefficients[i]) * s.header.step;
+      }
+      gram.noalias() += factor.transpose() * factor;
+    }
+    energy += (gram.array() * (missing * missing.transpose()).array()).sum();
   }
   return energy;
 }
@@ -300,44 +362,45 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg, SynthesisScrat
   const uint32_t n = uint32_t(segment.vertices.size());
   const uint32_t n_all = header.num_vertices;
   const auto& frames = layout.cluster_frames[segment.cluster];
-  const auto& weights = rank_weights[segment.cluster];
-  const uint32_t first_block = first_block_of_segment[seg];
-  // Per rank: dequantised spectrum -> vertex domain, multiplying only the band up to the last
-  // non-zero coefficient (fine temporal levels have short bands). Then the temporal inverse,
-  // which is linear, runs on positions. A block the session skips stays zero, so its frame
-  // comes back as the temporal interpolation of the nearest sent ones.
+  const Eigen::MatrixXf& b = directions[segment.group];
+  const uint32_t modes = uint32_t(b.rows());
+  // The spatial factor's spectrum, multiplied by the basis only up to its last non-zero
+  // coefficient (weak modes have short bands), then by the temporal factor.
+  Eigen::Map<Eigen::MatrixXf> spectrum(memory.spectrum.data(), n, modes);
+  Eigen::Map<Eigen::MatrixXf> factor(memory.factor.data(), n, modes);
   Eigen::Map<Eigen::MatrixXf> synthesis(memory.synthesis.data(), n, 3 * Eigen::Index(frames.size()));
-  Eigen::Map<Eigen::MatrixXf> spectrum(memory.spectrum.data(), n, 3);
   int32_t* coefficients = memory.coefficients.data();
-  for (uint32_t r = 0; r < frames.size(); ++r) {
-    const uint32_t block = first_block + r;
-    if (!is_block_sent(layout, layout.blocks[block], options.skip)) {
-      synthesis.middleCols(3 * r, 3).setZero();
-      continue;
-    }
-    blocks[block].reconstruct(coefficients);
-    const double scale = header.step / weights[r];
-    uint32_t band = 0;
+  uint32_t band = 0;
+  for (uint32_t j = 0; j < modes; ++j) {
+    blocks[spatial_block(seg, j)].reconstruct(coefficients);
     for (uint32_t i = 0; i < n; ++i) {
-      for (int k = 0; k < 3; ++k) {
-        const int32_t q = coefficients[size_t(i) * 3 + size_t(k)];
-        spectrum(i, k) = float(double(q) * scale);
-        if (q != 0) band = i + 1;
-      }
-    }
-    if (band > 0) {
-      synthesis.middleCols(3 * r, 3).noalias() = basis.leftCols(band) * spectrum.topRows(band);
-    } else {
-      synthesis.middleCols(3 * r, 3).setZero();
+      spectrum(i, j) = float(double(coefficients[i]) * header.step);
+      if (coefficients[i] != 0) band = std::max(band, i + 1);
     }
   }
-  temporal_inverse(synthesis, uint32_t(frames.size()));
+  if (band == 0 || modes == 0) {
+    synthesis.setZero();
+  } else {
+    factor.noalias() = basis.leftCols(band) * spectrum.topRows(band);
+    synthesis.noalias() = factor * b;
+  }
+  // Clamped to the declared box (META): a hostile step or scale cannot produce absurd or
+  // non-finite positions (NaN compares false and becomes the box's lower corner).
+  const float margin = float(kBoxMargin * header.box_diagonal());
+  float low[3], high[3];
+  for (int k = 0; k < 3; ++k) {
+    low[k] = header.box_min[size_t(k)] - margin;
+    high[k] = header.box_max[size_t(k)] + margin;
+  }
   for (uint32_t r = 0; r < frames.size(); ++r) {
     float* frame = positions.data() + size_t(frames[r]) * n_all * 3;
     for (uint32_t i = 0; i < n; ++i) {
       const uint32_t v = segment.vertices[i];
       float* p = frame + size_t(new_to_old.empty() ? v : new_to_old[v]) * 3;
-      for (int k = 0; k < 3; ++k) p[k] = synthesis(i, 3 * r + k);
+      for (int k = 0; k < 3; ++k) {
+        const float x = synthesis(i, 3 * r + k);
+        p[k] = x >= low[k] ? (x <= high[k] ? x : high[k]) : low[k];
+      }
     }
   }
 }
@@ -359,16 +422,31 @@ void ProgressiveDecoder::State::update_positions() {
     positions.resize(count);
     std::fill(segment_dirty.begin(), segment_dirty.end(), true);
   }
+  // Temporal factors first (a group's segments all read it), then the segments.
+  std::vector<uint32_t> dirty_groups;
+  for (uint32_t g = 0; g < layout.groups.size(); ++g) {
+    if (!group_dirty[g]) continue;
+    dirty_groups.push_back(g);
+    group_dirty[g] = false;
+    for (uint32_t seg : layout.groups[g].segments) segment_dirty[seg] = true;
+  }
+  pool->parallel_for(dirty_groups.size(), 1, [&](size_t begin, size_t end, int) {
+    for (size_t k = begin; k < end; ++k) {
+      directions[dirty_groups[k]] =
+          synthesise_directions(dirty_groups[k], [&](const Block& block) { return is_block_sent(layout, block, options.skip); });
+    }
+  });
   std::vector<uint32_t> dirty;
-  size_t synthesis_size = 0, spectrum_size = 0;
+  size_t synthesis_size = 0, factor_size = 0, block_size = 0;
   for (uint32_t seg = 0; seg < layout.segments.size(); ++seg) {
     if (!segment_dirty[seg]) continue;
     dirty.push_back(seg);
     segment_dirty[seg] = false;
     const CodedSegment& segment = layout.segments[seg];
-    const size_t values = segment.vertices.size() * 3;
-    spectrum_size = std::max(spectrum_size, values);
-    synthesis_size = std::max(synthesis_size, values * layout.cluster_frames[segment.cluster].size());
+    const size_t n = segment.vertices.size();
+    block_size = std::max(block_size, n);
+    factor_size = std::max(factor_size, n * layout.groups[segment.group].sigma.size());
+    synthesis_size = std::max(synthesis_size, n * 3 * layout.cluster_frames[segment.cluster].size());
   }
   // Segments write disjoint vertices of their cluster's frames: they run in parallel, each
   // thread in its own scratch (slot), kept across calls.
@@ -377,10 +455,11 @@ void ProgressiveDecoder::State::update_positions() {
     SynthesisScratch& memory = scratch[size_t(slot)];
     // Grown by the thread that uses it, so that the threads fault their memory in in parallel.
     if (memory.synthesis.size() < synthesis_size) memory.synthesis.resize(synthesis_size);
-    if (memory.spectrum.size() < spectrum_size) {
-      memory.spectrum.resize(spectrum_size);
-      memory.coefficients.resize(spectrum_size);
+    if (memory.factor.size() < factor_size) {
+      memory.factor.resize(factor_size);
+      memory.spectrum.resize(factor_size);
     }
+    if (memory.coefficients.size() < block_size) memory.coefficients.resize(block_size);
     for (size_t k = begin; k < end; ++k) reconstruct_segment(dirty[k], memory);
   });
   times.reconstruct_s = start.seconds();

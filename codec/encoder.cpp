@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <optional>
 
 #include "codec/connectivity.h"
@@ -14,13 +15,25 @@
 #include "codec/stream_header.h"
 #include "codec/stream_layout.h"
 #include "codec/temporal.h"
+#include "codec/trajectory_basis.h"
 #include "codec/vertex_order.h"
 #include "common/bitio.h"
 #include "common/metrics.h"
+#include "common/thread_pool.h"
 #include "common/timer.h"
 
 namespace mocast {
 namespace {
+
+// One group's signal (codec/stream_layout.h, the trajectory model): the GFT spectra of its
+// segments stacked (rows in segment order, then vertex order; column 3r + a) and their
+// principal trajectories.
+struct GroupSignal {
+  Eigen::MatrixXd spectrum;
+  double energy = 0;                    // ||spectrum||^2
+  PrincipalTrajectories modes;
+  std::vector<uint32_t> segment_rows;   // first row of each of the group's segments
+};
 
 // Everything that does not depend on the quantisation step: computed once per (K, S)
 // candidate, reused by the step search.
@@ -31,12 +44,12 @@ struct Transformed {
   std::vector<uint8_t> connectivity;
   std::vector<uint32_t> new_to_old;
   AnalysisResult analysis;                  // without the motion features (shared as well)
-  StreamMaps maps;                          // without block planes
-  StreamLayout layout;
-  // Per segment: n x (3 * cluster frames) weighted temporal coefficients of the GFT spectrum.
-  std::vector<Eigen::MatrixXd> coefficients;
+  LayoutMaps maps;                          // without mode scales
+  StreamLayout layout;                      // clusters, segments and groups; no modes yet
+  std::vector<GroupSignal> groups;
   std::vector<std::vector<double>> rank_weights;  // per cluster: temporal_weights
   double signal_energy = 0;                  // ||B - E(B)||^2 for the KG error
+  ThreadPool* pool = nullptr;                // the encoder's
 };
 
 // What neither the step nor the segmentation changes, computed once for every candidate:
@@ -49,9 +62,11 @@ struct Prepared {
   VertexAdjacency adjacency;
   double signal_energy = 0;
   AnalysisResult analysis;
+  std::unique_ptr<ThreadPool> pool;  // the encoder's threads, for every stage
 };
 
 Status prepare(const Animation& anim, const EncodeOptions& options, Prepared& p) {
+  p.pool = std::make_unique<ThreadPool>(options.threads);
   if (options.progress) options.progress("connectivity", 0);
   ConnectivityEncoding conn = encode_connectivity(anim.triangles, anim.num_vertices);
   MOCAST_ASSIGN_OR_RETURN(DecodedConnectivity decoded,
@@ -90,6 +105,7 @@ void transform(const Prepared& p, const EncodeOptions& options, Transformed& t, 
   t.connectivity = p.connectivity;
   t.new_to_old = p.new_to_old;
   t.signal_energy = p.signal_energy;
+  t.pool = p.pool.get();
   t.analysis.cluster_of_frame = p.analysis.cluster_of_frame;
   t.analysis.clusters = p.analysis.clusters;
   t.analysis.times = p.analysis.times;
@@ -102,84 +118,236 @@ void transform(const Prepared& p, const EncodeOptions& options, Transformed& t, 
   t.maps.cluster_of_frame = t.analysis.cluster_of_frame;
   for (const Cluster& cluster : t.analysis.clusters) {
     t.maps.labels.push_back(cluster.segment_of_vertex);
-    for (const Segment& segment : cluster.segments) t.maps.classes.push_back(segment.motion_class);
+    t.maps.group_of_segment.push_back(cluster.group_of_segment);
+    for (const SegmentGroup& group : cluster.groups) {
+      t.maps.group_classes.push_back(group.motion_class);
+      t.maps.scale_codes.emplace_back();
+    }
   }
-  t.layout = make_stream_layout(n_all, t.maps.cluster_of_frame, t.maps.labels, t.maps.classes);
+  t.layout = make_stream_layout(n_all, t.maps);
 
   if (options.progress) options.progress("basis", 0);
   const Stopwatch basis_start;
-  ThreadPool pool(options.threads);
+  ThreadPool& pool = *p.pool;
   const SharedBases bases = build_shared_bases(p.adjacency, t.layout.segment_vertices(), pool);
   report.basis_s = basis_start.seconds();
 
-  // Forward GFT of every frame of every segment, G = V^T X, then the temporal transform over
-  // the cluster's frames and the per-rank weights (codec/temporal.h).
+  // Forward GFT of every frame of every segment, G = V^T X, stacked per group, then the
+  // group's principal trajectories.
   for (const auto& frames : t.layout.cluster_frames) t.rank_weights.push_back(temporal_weights(uint32_t(frames.size())));
-  for (uint32_t s = 0; s < t.layout.segments.size(); ++s) {
-    const CodedSegment& segment = t.layout.segments[s];
-    const auto& frames = t.layout.cluster_frames[segment.cluster];
-    Eigen::MatrixXd x(segment.vertices.size(), 3 * frames.size());
-    for (uint32_t r = 0; r < frames.size(); ++r) {
-      for (uint32_t i = 0; i < segment.vertices.size(); ++i) {
-        const float* q = p.coded.vertex(frames[r], segment.vertices[i]);
-        for (int k = 0; k < 3; ++k) x(i, 3 * r + k) = q[k];
+  t.groups.resize(t.layout.groups.size());
+  pool.parallel_for(t.layout.groups.size(), 1, [&](size_t begin, size_t end, int) {
+    for (size_t g = begin; g < end; ++g) {
+      const CodedGroup& group = t.layout.groups[g];
+      const auto& frames = t.layout.cluster_frames[group.cluster];
+      GroupSignal& signal = t.groups[g];
+      signal.spectrum.resize(group.num_vertices, 3 * Eigen::Index(frames.size()));
+      uint32_t row = 0;
+      for (uint32_t s : group.segments) {
+        const CodedSegment& segment = t.layout.segments[s];
+        Eigen::MatrixXd x(segment.vertices.size(), 3 * frames.size());
+        for (uint32_t r = 0; r < frames.size(); ++r) {
+          for (uint32_t i = 0; i < segment.vertices.size(); ++i) {
+            const float* q = p.coded.vertex(frames[r], segment.vertices[i]);
+            for (int k = 0; k < 3; ++k) x(i, 3 * r + k) = q[k];
+          }
+        }
+        signal.segment_rows.push_back(row);
+        signal.spectrum.middleRows(row, x.rows()).noalias() =
+            bases.bases[bases.basis_of_segment[s]].vectors.cast<double>().transpose() * x;
+        row += uint32_t(x.rows());
       }
+      signal.energy = signal.spectrum.squaredNorm();
+      signal.modes = principal_trajectories(signal.spectrum, kMaxModes);
     }
-    Eigen::MatrixXd g = bases.bases[bases.basis_of_segment[s]].vectors.cast<double>().transpose() * x;
-    temporal_forward(g, uint32_t(frames.size()));
-    const auto& weights = t.rank_weights[segment.cluster];
-    for (uint32_t r = 0; r < frames.size(); ++r) g.middleCols(3 * r, 3) *= weights[r];
-    t.coefficients.push_back(std::move(g));
-  }
+  });
 }
 
 struct Quantised {
-  std::vector<std::vector<int32_t>> blocks;  // per block: n * 3
+  LayoutMaps maps;                            // with the mode scales of this step
+  StreamLayout layout;                        // its blocks
+  std::vector<std::vector<int32_t>> blocks;  // per block: size * channels
   std::vector<int8_t> top_plane;
   double kg_error = 0;   // of the complete stream, from the coefficient-domain error
-  uint64_t nonzero = 0;
+  uint64_t nonzero = 0;  // non-zero coefficients (vectors of a block's channels)
 };
 
 // Quantisation rounds magnitudes with this offset instead of 0.5: a dead zone a little wider
 // than the step. Most coefficients are near zero, and turning the ones just above half a step
-// into zeros saves more bits than the error it adds costs (at the same KG 0.5 %: cow -3 %,
-// dance -4 % of the rate; 0.4 beat 0.35 and 0.25).
+// into zeros saves more bits than the error it adds costs.
 constexpr double kRoundingOffset = 0.4;
 
-// Quantises every coefficient with `step`. The error of the complete stream is measured in
-// the frame domain: the GFT is orthonormal, so undoing the weights and the temporal transform
-// of the coefficient error gives the position error exactly, without decoding.
+int32_t quantise_value(double value) {
+  const double rounded = std::copysign(std::floor(std::abs(value) + kRoundingOffset), value);
+  return int32_t(std::clamp(rounded, -1073741823.0, 1073741823.0));
+}
+
+// Modes whose scale is below this many steps are not tried: every coefficient of both of their
+// factors is below the dead zone.
+constexpr double kModeFloor = 0.25;
+
+// One group quantised at a step: the temporal factor (k x 3F, wavelet coefficients weighted
+// per rank) and the spatial factor (n x k) as integers, the scale codes of the k modes, and
+// the squared error of the group's decoded spectrum.
+struct QuantisedGroup {
+  std::vector<int32_t> codes;
+  Eigen::Matrix<int32_t, Eigen::Dynamic, Eigen::Dynamic> temporal, spatial;
+  double error = 0;
+};
+
+// The decoder's temporal factor B' (3F x k) from quantised temporal coefficients: dequantised,
+// unweighted, temporal inverse, divided by the mode scales (codec/FORMAT.md, "Trajectory
+// model"). Written once for both sides' arithmetic in double.
+Eigen::MatrixXd decoded_directions(const Eigen::Matrix<int32_t, Eigen::Dynamic, Eigen::Dynamic>& temporal,
+                                   const std::vector<double>& sigma, const std::vector<double>& weights, double step) {
+  const uint32_t count = uint32_t(temporal.cols() / 3);
+  Eigen::MatrixXd h = temporal.cast<double>() * step;
+  for (uint32_t r = 0; r < count; ++r) h.middleCols(3 * r, 3) /= weights[r];
+  temporal_inverse(h, count);
+  for (Eigen::Index j = 0; j < h.rows(); ++j) h.row(j) /= sigma[size_t(j)];
+  return h.transpose();
+}
+
+// Rate-distortion pruning of weak modes: a mode whose few significant spatial coefficients
+// need a whole temporal factor (or the reverse) buys less distortion than its bits are worth at
+// the slope of the rest of the stream. The distortion it removes is about
+// ||A'_j||^2 ||B'_j||^2 (B' is near orthonormal); its bits are estimated as log2|q| + 2 per
+// non-zero coefficient (magnitude, significance and sign bits of SPIHT). kPruneSlope is the
+// slope in step^2 per bit: a uniform quantiser's dD/dR is 2 ln 2 D, with D = step^2 / 12 per
+// coefficient about 0.12 step^2, and 0.15 coded smallest.
+constexpr double kPruneSlope = 0.15;
+
+double estimated_bits(const Eigen::Ref<const Eigen::Matrix<int32_t, Eigen::Dynamic, 1>>& values) {
+  double bits = 0;
+  for (Eigen::Index i = 0; i < values.size(); ++i) {
+    if (values(i) != 0) bits += std::log2(double(std::abs(values(i)))) + 2.0;
+  }
+  return bits;
+}
+
+bool prune_mode(const QuantisedGroup& q, const Eigen::MatrixXd& b, Eigen::Index j, double step) {
+  const double spatial_energy = q.spatial.col(j).cast<double>().squaredNorm() * step * step;
+  const double decrease = spatial_energy * b.col(j).squaredNorm();
+  const Eigen::Matrix<int32_t, Eigen::Dynamic, 1> temporal = q.temporal.row(j).transpose();
+  const double bits = estimated_bits(q.spatial.col(j)) + estimated_bits(temporal);
+  return decrease < kPruneSlope * step * step * bits;
+}
+
+QuantisedGroup quantise_group(const GroupSignal& signal, const std::vector<double>& weights, double step) {
+  QuantisedGroup out;
+  const Eigen::Index columns = signal.spectrum.cols();
+  const uint32_t count = uint32_t(columns / 3);
+  Eigen::Index k = 0;
+  while (k < signal.modes.sigma.size() && signal.modes.sigma(k) >= kModeFloor * step) ++k;
+  std::vector<double> sigma;
+  for (Eigen::Index j = 0; j < k; ++j) {
+    out.codes.push_back(scale_code(signal.modes.sigma(j)));
+    sigma.push_back(mode_scale(out.codes.back()));
+  }
+  // Temporal factor: each mode's trajectory at the norm of its (quantised) scale, so that both
+  // factors of a mode carry the same energy and one step serves both.
+  Eigen::MatrixXd h(k, columns);
+  for (Eigen::Index j = 0; j < k; ++j) h.row(j) = sigma[size_t(j)] * signal.modes.directions.col(j).transpose();
+  temporal_forward(h, count);
+  out.temporal.resize(k, columns);
+  for (uint32_t r = 0; r < count; ++r) {
+    for (Eigen::Index j = 0; j < k; ++j) {
+      for (int a = 0; a < 3; ++a) out.temporal(j, 3 * r + a) = quantise_value(h(j, 3 * r + a) * weights[r] / step);
+    }
+  }
+  Eigen::MatrixXd b = decoded_directions(out.temporal, sigma, weights, step);
+  // Spatial factor fitted to the decoded temporal one (least squares, G ~ A B'^T), so that it
+  // absorbs part of the temporal quantisation error; modes without temporal data get none.
+  std::vector<Eigen::Index> live;
+  for (Eigen::Index j = 0; j < k; ++j) {
+    if (out.temporal.row(j).any()) live.push_back(j);
+  }
+  const Eigen::MatrixXd gb = signal.spectrum * b;  // n x k
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(signal.spectrum.rows(), k);
+  if (!live.empty()) {
+    const Eigen::Index l = Eigen::Index(live.size());
+    Eigen::MatrixXd m(l, l), rhs(signal.spectrum.rows(), l);
+    for (Eigen::Index x = 0; x < l; ++x) {
+      rhs.col(x) = gb.col(live[size_t(x)]);
+      for (Eigen::Index y = 0; y < l; ++y) m(x, y) = b.col(live[size_t(x)]).dot(b.col(live[size_t(y)]));
+    }
+    const Eigen::MatrixXd fitted = m.ldlt().solve(rhs.transpose()).transpose();
+    for (Eigen::Index x = 0; x < l; ++x) a.col(live[size_t(x)]) = fitted.col(x);
+  }
+  out.spatial.resize(a.rows(), k);
+  for (Eigen::Index j = 0; j < k; ++j) {
+    for (Eigen::Index i = 0; i < a.rows(); ++i) out.spatial(i, j) = quantise_value(a(i, j) / step);
+  }
+  // A mode needs both factors: drop the temporal data of a mode whose spatial factor quantised
+  // to zero, a mode whose distortion decrease does not pay for its bits (prune_mode), and the
+  // modes after the last one kept.
+  Eigen::Index useful = 0;
+  for (Eigen::Index j = 0; j < k; ++j) {
+    if (out.spatial.col(j).any() && out.temporal.row(j).any() && !prune_mode(out, b, j, step)) {
+      useful = j + 1;
+    } else {
+      out.temporal.row(j).setZero();
+      out.spatial.col(j).setZero();
+      b.col(j).setZero();
+    }
+  }
+  out.codes.resize(size_t(useful));
+  out.temporal.conservativeResize(useful, columns);
+  out.spatial.conservativeResize(Eigen::NoChange, useful);
+  // ||G - A' B'^T||^2 = ||G||^2 - 2 tr(A'^T G B') + tr(A'^T A' B'^T B').
+  const Eigen::MatrixXd ad = out.spatial.cast<double>() * step;
+  const Eigen::MatrixXd bu = b.leftCols(useful);
+  const double cross = (ad.array() * gb.leftCols(useful).array()).sum();
+  const double quadratic = ((ad.transpose() * ad).array() * (bu.transpose() * bu).array()).sum();
+  out.error = std::max(0.0, signal.energy - 2 * cross + quadratic);
+  return out;
+}
+
+// Quantises every group with `step` and lays out the blocks of the modes kept. The error of
+// the complete stream is measured on the spectra: the GFT is orthonormal, so it is the
+// position error.
 Quantised quantise(const Transformed& t, double step) {
   Quantised q;
-  double error = 0;
-  q.blocks.resize(t.layout.blocks.size());
-  q.top_plane.resize(t.layout.blocks.size());
-  uint32_t b = 0;
-  for (uint32_t s = 0; s < t.layout.segments.size(); ++s) {
-    const Eigen::MatrixXd& g = t.coefficients[s];
-    const uint32_t n = uint32_t(g.rows());
-    const uint32_t count = uint32_t(g.cols() / 3);
-    const auto& weights = t.rank_weights[t.layout.segments[s].cluster];
-    Eigen::MatrixXd residual(g.rows(), g.cols());
-    for (uint32_t r = 0; r < count; ++r, ++b) {
-      std::vector<int32_t>& out = q.blocks[b];
-      out.resize(size_t(n) * 3);
-      for (uint32_t i = 0; i < n; ++i) {
-        bool nonzero = false;
-        for (int k = 0; k < 3; ++k) {
-          const double value = g(i, 3 * r + k) / step;
-          const double rounded = std::clamp(std::copysign(std::floor(std::abs(value) + kRoundingOffset), value),
-                                            -1073741823.0, 1073741823.0);
-          out[size_t(i) * 3 + size_t(k)] = int32_t(rounded);
-          nonzero |= rounded != 0;
-          residual(i, 3 * r + k) = (value - rounded) * step / weights[r];
-        }
-        q.nonzero += nonzero;
-      }
-      q.top_plane[b] = int8_t(spiht_top_plane(out.data(), n, 3));
+  std::vector<QuantisedGroup> groups(t.groups.size());
+  t.pool->parallel_for(groups.size(), 1, [&](size_t begin, size_t end, int) {
+    for (size_t g = begin; g < end; ++g) {
+      groups[g] = quantise_group(t.groups[g], t.rank_weights[t.layout.groups[g].cluster], step);
     }
-    temporal_inverse(residual, count);
-    error += residual.squaredNorm();
+  });
+  q.maps = t.maps;
+  double error = 0;
+  for (size_t g = 0; g < groups.size(); ++g) {
+    q.maps.scale_codes[g] = groups[g].codes;
+    error += groups[g].error;
+  }
+  q.layout = make_stream_layout(t.layout.num_vertices, q.maps);
+  q.blocks.resize(q.layout.blocks.size());
+  q.top_plane.resize(q.layout.blocks.size());
+  std::vector<std::vector<uint32_t>> ranks_of_level(size_t(kMaxSkipLevel) + 1);
+  for (uint32_t b = 0; b < q.layout.blocks.size(); ++b) {
+    const Block& block = q.layout.blocks[b];
+    const QuantisedGroup& group = groups[block.group];
+    std::vector<int32_t>& out = q.blocks[b];
+    out.resize(size_t(block.size) * size_t(block.channels()));
+    if (block.kind == BlockKind::kTemporal) {
+      const std::vector<uint32_t> ranks = level_ranks(q.layout.frames_of_group(block.group), block.level);
+      for (size_t i = 0; i < ranks.size(); ++i) {
+        for (int a = 0; a < 3; ++a) out[3 * i + size_t(a)] = group.temporal(block.mode, 3 * ranks[i] + a);
+      }
+    } else {
+      const CodedGroup& coded_group = q.layout.groups[block.group];
+      const size_t position = size_t(std::find(coded_group.segments.begin(), coded_group.segments.end(), block.segment) -
+                                     coded_group.segments.begin());
+      const uint32_t row = t.groups[block.group].segment_rows[position];
+      for (uint32_t i = 0; i < block.size; ++i) out[i] = group.spatial(row + i, block.mode);
+    }
+    const int channels = block.channels();
+    for (uint32_t i = 0; i < block.size; ++i) {
+      bool nonzero = false;
+      for (int c = 0; c < channels; ++c) nonzero |= out[size_t(i) * size_t(channels) + size_t(c)] != 0;
+      q.nonzero += nonzero;
+    }
+    q.top_plane[b] = int8_t(spiht_top_plane(out.data(), block.size, channels));
   }
   q.kg_error = t.signal_energy > 0 ? 100.0 * std::sqrt(error / t.signal_energy) : 0.0;
   return q;
@@ -199,8 +367,10 @@ EmbeddedStream plan_units(const Quantised& q) {
   std::vector<std::map<int, uint32_t>> newly(q.blocks.size());
   for (uint32_t b = 0; b < q.blocks.size(); ++b) {
     const auto& c = q.blocks[b];
-    for (size_t i = 0; i < c.size(); i += 3) {
-      const int32_t m = std::max({std::abs(c[i]), std::abs(c[i + 1]), std::abs(c[i + 2])});
+    const size_t channels = size_t(q.layout.blocks[b].channels());
+    for (size_t i = 0; i < c.size(); i += channels) {
+      int32_t m = 0;
+      for (size_t k = 0; k < channels; ++k) m = std::max(m, std::abs(c[i + k]));
       if (m > 0) ++newly[b][int(std::bit_width(uint32_t(m))) - 1];
     }
   }
@@ -220,7 +390,8 @@ class LaneCoder {
   LaneCoder(const Quantised& q, const StreamLayout& layout) : models_(kLaneCount, ContextProbabilities(kSpihtContextCount, RangeEncoder::kProbInit)) {
     encoders_.reserve(q.blocks.size());
     for (uint32_t b = 0; b < q.blocks.size(); ++b) {
-      encoders_.emplace_back(q.blocks[b].data(), uint32_t(q.blocks[b].size() / 3), 3);
+      const int channels = layout.blocks[b].channels();
+      encoders_.emplace_back(q.blocks[b].data(), uint32_t(q.blocks[b].size()) / uint32_t(channels), channels);
       lane_of_block_.push_back(lane_of_block(layout, layout.blocks[b]));
       reference_.push_back(reference_block(layout, b));
     }
@@ -331,8 +502,14 @@ Assembled assemble(const Animation& anim, const EncodeOptions& options, const Tr
   header.alpha = float(options.analysis.alpha);
   header.clusters = uint32_t(t.layout.cluster_frames.size());
   header.signal_energy = t.signal_energy;
+  const BoundingBox box = bounding_box(anim);
+  for (int a = 0; a < 3; ++a) {
+    header.box_min[size_t(a)] = float(box.min[size_t(a)]);
+    header.box_max[size_t(a)] = float(box.max[size_t(a)]);
+  }
 
-  StreamMaps maps = t.maps;
+  StreamMaps maps;
+  static_cast<LayoutMaps&>(maps) = q.maps;
   maps.block_top_plane = q.top_plane;
 
   std::vector<std::pair<uint32_t, std::vector<uint8_t>>> sections;
@@ -396,8 +573,8 @@ Coded code_at(const Animation& anim, const Transformed& t, const EncodeOptions& 
   Coded coded;
   coded.q = quantise(t, step);
   coded.e = plan_units(coded.q);
-  coded.cuts = chunk_cuts(coded.q, t.layout, coded.e, options);
-  coded.chunks = encode_chunks(coded.q, t.layout, coded.e, coded.cuts);
+  coded.cuts = chunk_cuts(coded.q, coded.q.layout, coded.e, options);
+  coded.chunks = encode_chunks(coded.q, coded.q.layout, coded.e, coded.cuts);
   EncodeReport unused;
   coded.draft = assemble(anim, options, t, coded.q, coded.chunks, step, {}, unused);
   return coded;
@@ -464,6 +641,10 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
   if (!(options.base_fraction > 0 && options.base_fraction <= 1) || !(options.chunk_fraction > 0 && options.chunk_fraction <= 1)) {
     return make_error(ErrorCode::kUsage, "base and chunk fractions must be in (0, 1]");
   }
+  if (options.analysis.max_segment_size == 0 || options.analysis.max_segment_size > kMaxSegmentVertices) {
+    return make_error(ErrorCode::kUsage, "the segment size bound must be 1.." + std::to_string(kMaxSegmentVertices) +
+                                             " (the largest GFT basis a decoder builds)");
+  }
   const double diagonal = std::max(bounding_box(anim).diagonal(), 1e-12);
 
   Prepared prepared;
@@ -471,16 +652,18 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
   if (options.progress) options.progress("analysis", 0);
   const Stopwatch analysis_start;
   AnalysisOptions analysis_options = options.analysis;
+  // Automatic K is one cluster: with per-group temporal bases, splitting the frames splits the
+  // trajectories each basis sees and repeats the bases (cow at KG 0.5 %: the analysis'
+  // proposal K = 2 codes 51 % larger), so the frame clustering is used only when asked for.
+  if (analysis_options.clusters == 0) analysis_options.clusters = 1;
   MOCAST_ASSIGN_OR_RETURN(prepared.analysis, analyze_temporal(prepared.coded, analysis_options));
   const double analysis_s = analysis_start.seconds();
 
-  // Automatic K and S are chosen by rate-distortion: candidates are coded at equal quality and
-  // the best wins (`better`). K: one cluster (the whole sequence in time order, which the
-  // temporal transform likes best) and the analysis' own proposal (codec/analysis.h,
-  // choose_clusters), both at the rule's S (choose_segments). S: then, with the winning K, the
-  // other values of segment_candidates. Features, connectivity and the frame clustering are
-  // computed once; each candidate reruns only the segmentation, the bases, the transform and a
-  // step search that starts next to the best step so far (choose_step).
+  // Automatic S is chosen by rate-distortion: candidates are coded at equal quality and the
+  // best wins (`better`): the rule's S (choose_segments), then the other values of
+  // segment_candidates. Features, connectivity and the frame clustering are computed once;
+  // each candidate reruns only the segmentation, the bases, the transform and a step search
+  // that starts next to the best step so far (choose_step).
   struct Candidate {
     Transformed t;
     double step = 0;
@@ -491,8 +674,7 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
   // within 1 % in step), so the smaller file wins; with a target rate every candidate is
   // within the budget, so the lower KG wins. With a given or the default step all candidates
   // are quantised with that one step; the GFT is orthonormal, so their errors are then nearly
-  // equal (cow at the default step: KG within 1 % across S; the proposal's K was 12 % worse
-  // and 43 % larger), and the smaller file wins. A
+  // equal, and the smaller file wins. A
   // Lagrangian would need a rate-distortion slope to weigh that spread against bytes; a user
   // who fixes the step has fixed the distortion and asks for the smallest file at it.
   // Ties keep the earlier candidate.
@@ -531,27 +713,7 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
 
   analysis_options.segments = options.analysis.segments > 0 ? options.analysis.segments
                                                             : choose_segments(anim.num_vertices);
-  if (options.analysis.clusters == 0 && prepared.analysis.chosen_clusters != 1) {
-    // The proposal's frame clusters are kept to come back to without rerunning its K search;
-    // one cluster is cheap to redo.
-    const std::vector<uint32_t> proposal_cluster_of_frame = prepared.analysis.cluster_of_frame;
-    const std::vector<Cluster> proposal_clusters = prepared.analysis.clusters;
-    const int proposal = prepared.analysis.chosen_clusters;
-    auto use_one_cluster = [&]() {
-      AnalysisOptions one = analysis_options;
-      one.clusters = 1;
-      return cluster_frames(prepared.coded, one, prepared.analysis);
-    };
-    MOCAST_RETURN_IF_ERROR(use_one_cluster());
-    MOCAST_RETURN_IF_ERROR(try_candidate());
-    prepared.analysis.cluster_of_frame = proposal_cluster_of_frame;
-    prepared.analysis.clusters = proposal_clusters;
-    prepared.analysis.chosen_clusters = proposal;
-    MOCAST_RETURN_IF_ERROR(try_candidate());
-    if (report.chosen_candidate == 0) MOCAST_RETURN_IF_ERROR(use_one_cluster());
-  } else {
-    MOCAST_RETURN_IF_ERROR(try_candidate());
-  }
+  MOCAST_RETURN_IF_ERROR(try_candidate());
   if (options.analysis.segments == 0) {
     const int rule_segments = analysis_options.segments;
     for (int segments : segment_candidates(anim.num_vertices)) {

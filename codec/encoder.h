@@ -15,12 +15,13 @@
 namespace mocast {
 
 struct EncodeOptions {
-  // analysis.clusters or analysis.segments 0 (the defaults): chosen by rate-distortion. The
-  // encoder codes K = 1 and the analysis' proposal, then, with the better, every S of
-  // segment_candidates, each at equal quality (same target KG, same budget, or same step), and
-  // keeps the smallest file (the lowest KG for a target rate). EncodeReport lists the tries.
+  // analysis.clusters 0 (the default): one cluster (the frame clustering only when asked for:
+  // per-group temporal bases code a whole sequence best). analysis.segments 0 (the default):
+  // chosen by rate-distortion: the encoder codes every S of segment_candidates at equal quality
+  // (same target KG, same budget, or same step) and keeps the smallest file (the lowest KG for
+  // a target rate). EncodeReport lists the tries.
   AnalysisOptions analysis;
-  // Quantisation step of the GFT coefficients. 0: step_fraction * bounding-box diagonal,
+  // Quantisation step of the trajectory model's factors. 0: step_fraction * bounding-box diagonal,
   // unless a target below asks for another.
   double step = 0;
   double step_fraction = 0.0005;

@@ -29,7 +29,7 @@ StatusOr<StreamDescription> describe_stream(const uint8_t* data, size_t size) {
   }
   const SectionEntry& maps_entry = *d.index.find(kSectionMaps);
   MOCAST_ASSIGN_OR_RETURN(StreamMaps maps, read_maps(section_data(data, maps_entry), size_t(maps_entry.length), h));
-  d.layout = make_stream_layout(h.num_vertices, maps.cluster_of_frame, maps.labels, maps.classes);
+  d.layout = make_stream_layout(h.num_vertices, maps);
   if (maps.block_top_plane.size() != d.layout.blocks.size()) {
     return make_error(ErrorCode::kCorrupt, "MAPS has " + std::to_string(maps.block_top_plane.size()) +
                                                " block planes for " + std::to_string(d.layout.blocks.size()) +

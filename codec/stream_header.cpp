@@ -1,10 +1,19 @@
 #include "codec/stream_header.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "codec/container.h"
 #include "common/bytes.h"
 #include "common/zstd.h"
 
 namespace mocast {
+
+double StreamHeader::box_diagonal() const {
+  double sum = 0;
+  for (int a = 0; a < 3; ++a) sum += std::pow(double(box_max[a]) - double(box_min[a]), 2);
+  return std::sqrt(sum);
+}
 
 std::vector<uint8_t> write_meta(const StreamHeader& h) {
   ByteWriter w;
@@ -19,6 +28,8 @@ std::vector<uint8_t> write_meta(const StreamHeader& h) {
   w.f32(h.alpha);
   w.varint(h.clusters);
   w.f64(h.signal_energy);
+  for (float v : h.box_min) w.f32(v);
+  for (float v : h.box_max) w.f32(v);
   return w.take();
 }
 
@@ -47,13 +58,21 @@ StatusOr<StreamHeader> read_meta(const uint8_t* data, size_t size) {
   if (!(h.signal_energy >= 0) || !(h.signal_energy < 1e300)) {
     return make_error(ErrorCode::kCorrupt, "META: signal energy out of range");
   }
+  for (float& v : h.box_min) MOCAST_RETURN_IF_ERROR(r.f32(v, "META bounding box"));
+  for (float& v : h.box_max) MOCAST_RETURN_IF_ERROR(r.f32(v, "META bounding box"));
+  for (int a = 0; a < 3; ++a) {
+    if (!std::isfinite(h.box_min[a]) || !std::isfinite(h.box_max[a]) || h.box_min[a] > h.box_max[a] ||
+        std::fabs(h.box_min[a]) > 1e30f || std::fabs(h.box_max[a]) > 1e30f) {
+      return make_error(ErrorCode::kCorrupt, "META: bounding box out of range");
+    }
+  }
   if (h.num_vertices == 0 || h.num_frames == 0 || h.chunk_count == 0) {
     return make_error(ErrorCode::kCorrupt, "META: zero vertices, frames or chunks");
   }
   if (uint64_t(h.num_vertices) * h.num_frames > kMaxVertexFrames) {
     return make_error(ErrorCode::kLimit, "META: vertices x frames exceeds the decoder limit");
   }
-  if (!(h.step > 0) || !(h.step < 1e30) || !(h.frame_rate > 0) || !(h.frame_rate < 1e6)) {
+  if (!(h.step > 0) || !(h.step <= std::max(h.box_diagonal(), 1e-12)) || !(h.frame_rate > 0) || !(h.frame_rate < 1e6)) {
     return make_error(ErrorCode::kCorrupt, "META: step or frame rate out of range");
   }
   if (h.clusters == 0 || h.clusters > h.num_frames) {
@@ -61,6 +80,17 @@ StatusOr<StreamHeader> read_meta(const uint8_t* data, size_t size) {
   }
   return h;
 }
+
+namespace {
+
+// Block planes are written as differences to the same block of the previous mode (the
+// reference block), which they follow closely; mode 0 blocks as they are.
+int reference_plane(const StreamLayout& layout, const std::vector<int8_t>& planes, uint32_t b) {
+  const int64_t reference = reference_block(layout, b);
+  return reference >= 0 ? planes[size_t(reference)] : 0;
+}
+
+}  // namespace
 
 std::vector<uint8_t> write_maps(const StreamMaps& maps) {
   ByteWriter w;
@@ -75,9 +105,27 @@ std::vector<uint8_t> write_maps(const StreamMaps& maps) {
       v += run;
     }
   }
-  for (MotionClass c : maps.classes) w.u8(uint8_t(c));
+  for (const auto& groups : maps.group_of_segment) {
+    for (uint32_t g : groups) w.varint(g);
+  }
+  for (size_t g = 0; g < maps.group_classes.size(); ++g) {
+    w.u8(uint8_t(maps.group_classes[g]));
+    const std::vector<int32_t>& codes = maps.scale_codes[g];
+    w.varint(codes.size());
+    for (size_t j = 0; j < codes.size(); ++j) {
+      if (j == 0) {
+        w.svarint(codes[0]);
+      } else {
+        w.varint(uint64_t(codes[j - 1] - codes[j]));  // modes come in decreasing scale
+      }
+    }
+  }
+  const uint32_t num_vertices = maps.labels.empty() ? 0 : uint32_t(maps.labels[0].size());
+  const StreamLayout layout = make_stream_layout(num_vertices, maps);
   w.varint(maps.block_top_plane.size());
-  for (int8_t p : maps.block_top_plane) w.svarint(p);
+  for (uint32_t b = 0; b < maps.block_top_plane.size(); ++b) {
+    w.svarint(maps.block_top_plane[b] - reference_plane(layout, maps.block_top_plane, b));
+  }
   const std::vector<uint8_t>& raw = w.data();
   ByteWriter out;
   out.varint(raw.size());
@@ -88,28 +136,34 @@ std::vector<uint8_t> write_maps(const StreamMaps& maps) {
 StatusOr<StreamMaps> read_maps(const uint8_t* data, size_t size, const StreamHeader& h) {
   ByteReader outer(data, size);
   uint64_t raw_size = 0;
-  // Every map entry takes at least one byte; bound the inflated size by what the header implies.
-  const uint64_t bound = uint64_t(h.num_frames) * 6 + uint64_t(h.clusters) * (uint64_t(h.num_vertices) * 12 + 16) +
-                         uint64_t(h.num_vertices) * h.clusters * 12 + 64;
-  MOCAST_RETURN_IF_ERROR(outer.varint_max(raw_size, std::min<uint64_t>(bound, uint64_t(1) << 31), "MAPS size"));
+  // Every map entry takes at least one byte: bound the inflated size by what the header
+  // implies (frames, labels, groups, and at most min(kMaxModes, 3F) modes of planes per
+  // vertex and level), and by a ratio to the compressed bytes no real map comes near.
+  const uint64_t n = h.num_vertices, f = h.num_frames, k = h.clusters;
+  const uint64_t header_bound = f * 6 + k * (n * 12 + 16) + n * k * 12 + 64 +
+                                2 * (n + 8 * k) * std::min<uint64_t>(kMaxModes, 3 * f) * 6;
+  const uint64_t ratio_bound = uint64_t(size) * 4096 + (uint64_t(1) << 20);
+  MOCAST_RETURN_IF_ERROR(outer.varint_max(raw_size, std::min({header_bound, ratio_bound, uint64_t(1) << 31}),
+                                          "MAPS size"));
   MOCAST_ASSIGN_OR_RETURN(const std::vector<uint8_t> raw,
                           zstd_decompress_exact(outer.cursor(), outer.left(), size_t(raw_size), "MAPS"));
   ByteReader r(raw);
   StreamMaps maps;
   uint64_t v = 0;
   maps.cluster_of_frame.resize(h.num_frames);
-  std::vector<bool> cluster_used(h.clusters, false);
+  std::vector<uint32_t> cluster_frame_count(h.clusters, 0);
   for (uint32_t& c : maps.cluster_of_frame) {
     MOCAST_RETURN_IF_ERROR(r.varint_max(v, h.clusters - 1, "MAPS frame cluster"));
     c = uint32_t(v);
-    cluster_used[c] = true;
+    ++cluster_frame_count[c];
   }
-  for (bool used : cluster_used) {
-    if (!used) return make_error(ErrorCode::kCorrupt, "MAPS: a cluster has no frames");
+  for (uint32_t count : cluster_frame_count) {
+    if (count == 0) return make_error(ErrorCode::kCorrupt, "MAPS: a cluster has no frames");
   }
   maps.labels.resize(h.clusters);
-  size_t total_segments = 0;
-  for (auto& labels : maps.labels) {
+  std::vector<std::vector<uint32_t>> segment_sizes(h.clusters);
+  for (uint32_t c = 0; c < h.clusters; ++c) {
+    auto& labels = maps.labels[c];
     labels.reserve(h.num_vertices);
     uint32_t count = 0;
     while (labels.size() < h.num_vertices) {
@@ -119,28 +173,85 @@ StatusOr<StreamMaps> read_maps(const uint8_t* data, size_t size, const StreamHea
       labels.insert(labels.end(), size_t(run + 1), uint32_t(label));
       count = std::max(count, uint32_t(label) + 1);
     }
-    // Labels must be dense 0..count-1, every segment non-empty.
-    std::vector<bool> seen(count, false);
-    for (uint32_t l : labels) seen[l] = true;
-    for (bool s : seen) {
-      if (!s) return make_error(ErrorCode::kCorrupt, "MAPS: an empty segment label");
+    // Labels must be dense 0..count-1, every segment non-empty and within the size bound.
+    segment_sizes[c].assign(count, 0);
+    for (uint32_t l : labels) ++segment_sizes[c][l];
+    for (uint32_t s : segment_sizes[c]) {
+      if (s == 0) return make_error(ErrorCode::kCorrupt, "MAPS: an empty segment label");
+      if (s > kMaxSegmentVertices) {
+        return make_error(ErrorCode::kLimit, "MAPS: a segment of " + std::to_string(s) + " vertices (at most " +
+                                                 std::to_string(kMaxSegmentVertices) + ")");
+      }
     }
-    total_segments += count;
   }
-  maps.classes.resize(total_segments);
-  for (MotionClass& c : maps.classes) {
+  maps.group_of_segment.resize(h.clusters);
+  struct GroupExtent {
+    uint32_t cluster = 0, vertices = 0, segments = 0;
+  };
+  std::vector<GroupExtent> group_extent;
+  for (uint32_t c = 0; c < h.clusters; ++c) {
+    const size_t segments = segment_sizes[c].size();
+    auto& groups = maps.group_of_segment[c];
+    groups.resize(segments);
+    uint32_t count = 0;
+    for (uint32_t& g : groups) {
+      MOCAST_RETURN_IF_ERROR(r.varint_max(v, segments - 1, "MAPS segment group"));
+      g = uint32_t(v);
+      count = std::max(count, g + 1);
+    }
+    const size_t first = group_extent.size();
+    group_extent.resize(first + count, GroupExtent{c, 0, 0});
+    for (size_t s = 0; s < segments; ++s) {
+      group_extent[first + groups[s]].vertices += segment_sizes[c][s];
+      ++group_extent[first + groups[s]].segments;
+    }
+    for (size_t g = first; g < group_extent.size(); ++g) {
+      if (group_extent[g].segments == 0) return make_error(ErrorCode::kCorrupt, "MAPS: an empty segment group");
+    }
+  }
+  maps.group_classes.resize(group_extent.size());
+  maps.scale_codes.resize(group_extent.size());
+  uint64_t total_blocks = 0;
+  for (size_t g = 0; g < group_extent.size(); ++g) {
     uint8_t b = 0;
     MOCAST_RETURN_IF_ERROR(r.u8(b, "MAPS motion class"));
     if (b > 2) return make_error(ErrorCode::kCorrupt, "MAPS: motion class " + std::to_string(b));
-    c = MotionClass(b);
+    maps.group_classes[g] = MotionClass(b);
+    const uint32_t frames = cluster_frame_count[group_extent[g].cluster];
+    const uint64_t max_modes = std::min<uint64_t>({kMaxModes, 3 * uint64_t(frames), group_extent[g].vertices});
+    MOCAST_RETURN_IF_ERROR(r.varint_max(v, max_modes, "MAPS mode count"));
+    std::vector<int32_t>& codes = maps.scale_codes[g];
+    codes.resize(size_t(v));
+    for (size_t j = 0; j < codes.size(); ++j) {
+      if (j == 0) {
+        int64_t code = 0;
+        MOCAST_RETURN_IF_ERROR(r.svarint(code, "MAPS mode scale"));
+        if (code < -kMaxScaleCode || code > kMaxScaleCode) {
+          return make_error(ErrorCode::kCorrupt, "MAPS: mode scale code " + std::to_string(code));
+        }
+        codes[0] = int32_t(code);
+      } else {
+        MOCAST_RETURN_IF_ERROR(r.varint_max(v, uint64_t(codes[j - 1] + kMaxScaleCode), "MAPS mode scale drop"));
+        codes[j] = codes[j - 1] - int32_t(v);
+      }
+    }
+    uint32_t levels = 0;
+    for (int level = 0; level <= kMaxSkipLevel; ++level) levels += frames > (1u << level) || level == kMaxSkipLevel;
+    total_blocks += uint64_t(codes.size()) * (levels + group_extent[g].segments);
   }
-  MOCAST_RETURN_IF_ERROR(r.varint_max(v, uint64_t(total_segments) * h.num_frames, "MAPS block count"));
+  MOCAST_RETURN_IF_ERROR(r.varint_max(v, std::min<uint64_t>(total_blocks, r.left()), "MAPS block count"));
+  if (v != total_blocks) {
+    return make_error(ErrorCode::kCorrupt, "MAPS has " + std::to_string(v) + " block planes for " +
+                                               std::to_string(total_blocks) + " blocks");
+  }
+  const StreamLayout layout = make_stream_layout(h.num_vertices, maps);
   maps.block_top_plane.resize(size_t(v));
-  for (int8_t& p : maps.block_top_plane) {
+  for (uint32_t b = 0; b < maps.block_top_plane.size(); ++b) {
     int64_t s = 0;
     MOCAST_RETURN_IF_ERROR(r.svarint(s, "MAPS block plane"));
-    if (s < -1 || s > 40) return make_error(ErrorCode::kCorrupt, "MAPS: block plane " + std::to_string(s));
-    p = int8_t(s);
+    s += reference_plane(layout, maps.block_top_plane, b);
+    if (s < -1 || s > 30) return make_error(ErrorCode::kCorrupt, "MAPS: block plane " + std::to_string(s));
+    maps.block_top_plane[b] = int8_t(s);
   }
   return maps;
 }

@@ -29,17 +29,28 @@ struct StreamHeader {
   // ||B - E(B)||^2 of the original (squared position units): the KG error's denominator, so
   // that the energy a frame-skipping session does not receive can be turned into a KG error.
   double signal_energy = 0;
+  // Bounding box of the original over all frames. The step is at most its diagonal (the
+  // encoder's coarsest), and decoded positions are clamped to the box widened by kBoxMargin of
+  // its diagonal on every side: a decoder never outputs what no encoder could have meant.
+  std::array<float, 3> box_min{0, 0, 0}, box_max{0, 0, 0};
+  double box_diagonal() const;
 };
+inline constexpr double kBoxMargin = 0.25;
 std::vector<uint8_t> write_meta(const StreamHeader& header);
 StatusOr<StreamHeader> read_meta(const uint8_t* data, size_t size);
 
-struct StreamMaps {
-  std::vector<uint32_t> cluster_of_frame;             // F entries
-  std::vector<std::vector<uint32_t>> labels;          // per cluster: N segment labels
-  std::vector<MotionClass> classes;                   // per coded segment, cluster-major
-  std::vector<int8_t> block_top_plane;                // per block, stream_layout.h order
+// Frame clusters, segment labels, groups with their classes and mode scales, and the top
+// plane of every block (stream_layout.h order).
+struct StreamMaps : LayoutMaps {
+  std::vector<int8_t> block_top_plane;
 };
-// zstd-compressed; the reader checks every count against the header.
+// Bounds a decoder enforces (codec/FORMAT.md, "MAPS"): the largest segment (its GFT basis is a
+// dense eigensolve on the client) and the modes of a group (also at most 3 x its cluster's
+// frames and its vertex count: the rank of its trajectory matrix).
+inline constexpr uint32_t kMaxSegmentVertices = 1024;
+inline constexpr uint32_t kMaxModes = 4096;
+// zstd-compressed; the reader checks every count against the header and the layout's block
+// count against the planes it holds.
 std::vector<uint8_t> write_maps(const StreamMaps& maps);
 StatusOr<StreamMaps> read_maps(const uint8_t* data, size_t size, const StreamHeader& header);
 

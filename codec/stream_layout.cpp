@@ -1,13 +1,25 @@
 #include "codec/stream_layout.h"
 
-#include "codec/temporal.h"
-
+#include <algorithm>
 #include <bit>
 #include <cassert>
-#include <algorithm>
-#include <cstdlib>
+#include <cmath>
+
+#include "codec/temporal.h"
 
 namespace mocast {
+
+int level_of_rank(uint32_t rank) {
+  return rank == 0 ? kMaxSkipLevel : std::min(kMaxSkipLevel, std::countr_zero(rank));
+}
+
+std::vector<uint32_t> level_ranks(uint32_t count, int level) {
+  std::vector<uint32_t> out;
+  for (uint32_t r = 0; r < count; ++r) {
+    if (level_of_rank(r) == level) out.push_back(r);
+  }
+  return out;
+}
 
 std::vector<Unit> stream_units(const std::vector<int8_t>& block_top_plane) {
   int top = -1;
@@ -29,39 +41,84 @@ std::vector<const std::vector<uint32_t>*> StreamLayout::segment_vertices() const
   return out;
 }
 
-StreamLayout make_stream_layout(uint32_t num_vertices, const std::vector<uint32_t>& cluster_of_frame,
-                                const std::vector<std::vector<uint32_t>>& labels,
-                                const std::vector<MotionClass>& classes) {
+double mode_scale(int32_t code) { return std::exp2(double(code) / 64.0); }
+
+int32_t scale_code(double sigma) {
+  if (!(sigma > 0)) return -kMaxScaleCode;
+  const double code = std::round(64.0 * std::log2(sigma));
+  return int32_t(std::clamp(code, double(-kMaxScaleCode), double(kMaxScaleCode)));
+}
+
+StreamLayout make_stream_layout(uint32_t num_vertices, const LayoutMaps& maps) {
   StreamLayout layout;
   layout.num_vertices = num_vertices;
-  layout.num_frames = uint32_t(cluster_of_frame.size());
-  layout.cluster_of_frame = cluster_of_frame;
-  layout.cluster_frames.resize(labels.size());
-  for (uint32_t f = 0; f < layout.num_frames; ++f) layout.cluster_frames[cluster_of_frame[f]].push_back(f);
+  layout.num_frames = uint32_t(maps.cluster_of_frame.size());
+  layout.cluster_of_frame = maps.cluster_of_frame;
+  layout.cluster_frames.resize(maps.labels.size());
+  for (uint32_t f = 0; f < layout.num_frames; ++f) layout.cluster_frames[maps.cluster_of_frame[f]].push_back(f);
 
-  for (uint32_t c = 0; c < labels.size(); ++c) {
+  for (uint32_t c = 0; c < maps.labels.size(); ++c) {
     uint32_t count = 0;
-    for (uint32_t label : labels[c]) count = std::max(count, label + 1);
-    const size_t first = layout.segments.size();
-    layout.segments.resize(first + count);
-    for (uint32_t v = 0; v < num_vertices; ++v) layout.segments[first + labels[c][v]].vertices.push_back(v);
+    for (uint32_t label : maps.labels[c]) count = std::max(count, label + 1);
+    const size_t first_segment = layout.segments.size();
+    const uint32_t first_group = uint32_t(layout.groups.size());
+    layout.segments.resize(first_segment + count);
+    for (uint32_t v = 0; v < num_vertices; ++v) layout.segments[first_segment + maps.labels[c][v]].vertices.push_back(v);
+    uint32_t groups = 0;
+    for (uint32_t g : maps.group_of_segment[c]) groups = std::max(groups, g + 1);
+    layout.groups.resize(first_group + groups);
+    for (uint32_t g = first_group; g < layout.groups.size(); ++g) {
+      CodedGroup& group = layout.groups[g];
+      group.cluster = c;
+      assert(g < maps.group_classes.size() && g < maps.scale_codes.size());
+      group.motion_class = maps.group_classes[g];
+      for (int32_t code : maps.scale_codes[g]) group.sigma.push_back(mode_scale(code));
+    }
     for (uint32_t s = 0; s < count; ++s) {
-      layout.segments[first + s].cluster = c;
-      assert(first + s < classes.size());
-      layout.segments[first + s].motion_class = classes[first + s];
+      CodedSegment& segment = layout.segments[first_segment + s];
+      segment.cluster = c;
+      segment.group = first_group + maps.group_of_segment[c][s];
+      CodedGroup& group = layout.groups[segment.group];
+      segment.motion_class = group.motion_class;
+      group.segments.push_back(uint32_t(first_segment + s));
+      group.num_vertices += uint32_t(segment.vertices.size());
     }
   }
-  for (uint32_t s = 0; s < layout.segments.size(); ++s) {
-    const auto& frames = layout.cluster_frames[layout.segments[s].cluster];
-    for (uint32_t r = 0; r < frames.size(); ++r) layout.blocks.push_back({s, frames[r], r});
+  for (uint32_t g = 0; g < layout.groups.size(); ++g) {
+    const CodedGroup& group = layout.groups[g];
+    layout.first_block_of_group.push_back(uint32_t(layout.blocks.size()));
+    const uint32_t frames = layout.frames_of_group(g);
+    std::vector<uint32_t> level_sizes(kMaxSkipLevel + 1);
+    for (uint32_t r = 0; r < frames; ++r) ++level_sizes[size_t(level_of_rank(r))];
+    for (uint32_t mode = 0; mode < group.sigma.size(); ++mode) {
+      for (int level = kMaxSkipLevel; level >= 0; --level) {
+        if (level_sizes[size_t(level)] == 0) continue;
+        Block block;
+        block.kind = BlockKind::kTemporal;
+        block.group = g;
+        block.mode = mode;
+        block.level = level;
+        block.size = level_sizes[size_t(level)];
+        layout.blocks.push_back(block);
+      }
+      for (uint32_t s : group.segments) {
+        Block block;
+        block.kind = BlockKind::kSpatial;
+        block.group = g;
+        block.mode = mode;
+        block.segment = s;
+        block.size = uint32_t(layout.segments[s].vertices.size());
+        layout.blocks.push_back(block);
+      }
+    }
   }
   return layout;
 }
 
 namespace {
 
-uint32_t skip_of(const CodedSegment& segment, const FrameSkip& skip) {
-  switch (segment.motion_class) {
+uint32_t skip_of(MotionClass motion_class, const FrameSkip& skip) {
+  switch (motion_class) {
     case MotionClass::kGentle: return std::max<uint32_t>(1, skip.k1);
     case MotionClass::kSteady: return std::max<uint32_t>(1, skip.k2);
     case MotionClass::kDrastic: break;
@@ -72,21 +129,26 @@ uint32_t skip_of(const CodedSegment& segment, const FrameSkip& skip) {
 }  // namespace
 
 bool is_block_sent(const StreamLayout& layout, const Block& block, const FrameSkip& skip) {
-  return block.rank % temporal_spacing(skip_of(layout.segments[block.segment], skip)) == 0;
+  if (block.kind == BlockKind::kSpatial) return true;
+  const uint32_t spacing = temporal_spacing(skip_of(layout.groups[block.group].motion_class, skip));
+  return block.level >= std::countr_zero(spacing);
 }
 
 uint32_t lane_of_block(const StreamLayout& layout, const Block& block) {
-  const MotionClass motion_class = layout.segments[block.segment].motion_class;
-  if (motion_class == MotionClass::kDrastic) return 0;
-  const int level = block.rank == 0 ? kMaxSkipLevel : std::min(kMaxSkipLevel, std::countr_zero(block.rank));
+  const MotionClass motion_class = layout.groups[block.group].motion_class;
+  if (block.kind == BlockKind::kSpatial || motion_class == MotionClass::kDrastic) return 0;
   const uint32_t first = motion_class == MotionClass::kGentle ? 1 : 1 + kMaxSkipLevel + 1;
-  return first + uint32_t(kMaxSkipLevel - level);
+  return first + uint32_t(kMaxSkipLevel - block.level);
 }
 
 int64_t reference_block(const StreamLayout& layout, uint32_t b) {
-  const uint32_t rank = layout.blocks[b].rank;
-  if (rank == 0) return -1;
-  return int64_t(b) - int64_t(rank & (~rank + 1));  // blocks of a segment are consecutive by rank
+  const Block& block = layout.blocks[b];
+  if (block.mode == 0) return -1;
+  const uint32_t first = layout.first_block_of_group[block.group];
+  const uint32_t modes = uint32_t(layout.groups[block.group].sigma.size());
+  const uint32_t end = block.group + 1 < layout.groups.size() ? layout.first_block_of_group[block.group + 1]
+                                                               : uint32_t(layout.blocks.size());
+  return int64_t(b) - int64_t((end - first) / modes);
 }
 
 bool is_lane_sent(uint32_t lane, const FrameSkip& skip) {

@@ -310,7 +310,7 @@ TEST_CASE("a block's lane is sent exactly when the block is", "[codec][skip]") {
     for (uint32_t k2 : {1u, 2u, 5u, 16u, 128u, 1000u}) {
       const FrameSkip skip{k1, k2};
       for (const Block& block : layout.blocks) {
-        INFO("k1 " << k1 << " k2 " << k2 << " rank " << block.rank);
+        INFO("k1 " << k1 << " k2 " << k2 << " group " << block.group << " mode " << block.mode << " level " << block.level);
         REQUIRE(is_lane_sent(lane_of_block(layout, block), skip) == is_block_sent(layout, block, skip));
       }
     }

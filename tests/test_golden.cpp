@@ -107,6 +107,22 @@ TEST_CASE("golden files of every readable format version decode as their encoder
   }
 }
 
+TEST_CASE("golden files of older majors are refused with a version error", "[codec][golden]") {
+  int older = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(MOCAST_GOLDEN_DIR)) {
+    const std::string version = entry.path().filename().string();
+    if (version.rfind(std::to_string(kFormatMajor) + ".", 0) == 0) continue;
+    INFO("format " << version);
+    ++older;
+    const std::vector<uint8_t> file = read_bytes(golden_path(version));
+    auto decoded = decode_file(file);
+    REQUIRE(!decoded.ok());
+    REQUIRE(decoded.status().code() == ErrorCode::kVersion);
+    REQUIRE(decoded.status().message().find("format version") != std::string::npos);
+  }
+  REQUIRE(older >= 1);  // 2.0's file stays to keep this tested
+}
+
 TEST_CASE("the golden file of this version carries every format feature", "[codec][golden]") {
   // What the file is meant to exercise, so a regenerated file cannot silently lose coverage.
   const std::vector<uint8_t> file = read_bytes(golden_path(format_version_string()));
@@ -115,8 +131,20 @@ TEST_CASE("the golden file of this version carries every format feature", "[code
   REQUIRE(description->header.has_vertex_order);
   REQUIRE(description->layout.cluster_frames.size() >= 2);
   bool classes[3] = {false, false, false};
-  for (const CodedSegment& segment : description->layout.segments) classes[int(segment.motion_class)] = true;
+  for (const CodedGroup& group : description->layout.groups) classes[int(group.motion_class)] = true;
   REQUIRE((classes[0] && classes[1] && classes[2]));
+  // Groups of several segments, modes with and without a reference, every temporal level of a
+  // 16-frame cluster, both block kinds.
+  bool multi_segment_group = false, several_modes = false, temporal = false, spatial = false;
+  for (const CodedGroup& group : description->layout.groups) {
+    multi_segment_group |= group.segments.size() >= 2;
+    several_modes |= group.sigma.size() >= 2;
+  }
+  for (const Block& block : description->layout.blocks) {
+    temporal |= block.kind == BlockKind::kTemporal;
+    spatial |= block.kind == BlockKind::kSpatial;
+  }
+  REQUIRE((multi_segment_group && several_modes && temporal && spatial));
 }
 
 TEST_CASE("write the golden file of the current format version", "[.write-golden]") {

@@ -30,6 +30,7 @@
 #include "codec/chunk_filter.h"
 #include "codec/decoder.h"
 #include "codec/encoder.h"
+#include "codec/format_version.h"
 #include "common/sample.h"
 #include "server/catalog.h"
 #include "server/server.h"
@@ -51,7 +52,8 @@ std::vector<uint8_t> read_bytes(const fs::path& p) {
 
 // The golden file of the format in use, and the streaming tests' sample encode.
 const std::vector<uint8_t>& golden_file() {
-  static const std::vector<uint8_t> file = read_bytes(std::string(MOCAST_GOLDEN_DIR) + "/2.0/walker48.mocast");
+  static const std::vector<uint8_t> file =
+      read_bytes(std::string(MOCAST_GOLDEN_DIR) + "/" + format_version_string() + "/walker48.mocast");
   return file;
 }
 

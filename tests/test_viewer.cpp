@@ -122,7 +122,7 @@ TEST_CASE("file source: payloads arrive at the simulated bandwidth, in order") {
 
   CHECK(src->poll().empty());  // no time has passed: nothing carried yet
   // Just short of the base packet's bytes: still nothing, but the bytes in flight count.
-  clock.now = double(index->base_end - 10) / 100000.0;
+  clock.now = double(index->base_end - 10) / 100000.0 + 1e-9;  // a hair past, against rounding down
   CHECK(src->poll().empty());
   CHECK(src->bytes_received() == index->base_end - 10);
   clock.now = double(index->base_end) / 100000.0 + 1e-6;
