@@ -58,6 +58,8 @@ def run_viewers(link, fetch_bin, endpoint, name, n, cap_bps, kg, out_dir, tag, t
     procs, logs = [], []
     for i in range(n):
         log = os.path.join(out_dir, f"shared-{tag}-{i}.csv")
+        if os.path.exists(log):
+            os.remove(log)  # this script's own log of an earlier run: mocast-fetch never overwrites one
         cmd = [fetch_bin, endpoint, name, "--log", log, "--quiet"]
         if cap_bps:
             cmd += ["--bandwidth", str(int(cap_bps))]

@@ -48,6 +48,8 @@ CSV_FIELDS = ["link", "rate_bps", "rtt_ms", "sequence", "run", "chunk", "arrival
 
 
 def fetch(cmd_prefix, fetch_bin, endpoint, name, bandwidth, log_path):
+    if os.path.exists(log_path):
+        os.remove(log_path)  # this script's own log of an earlier run: mocast-fetch never overwrites one
     cmd = cmd_prefix + [fetch_bin, endpoint, name, "--log", log_path, "--quiet"]
     if bandwidth:
         cmd += ["--bandwidth", bandwidth]
