@@ -52,8 +52,9 @@ struct AnalysisOptions {
   double alpha = 0.7;   // geometry weight in segmentation
   double lambda = 0.5;  // curvature weight in motion strength
   // Hard bound on the vertex count of a coded segment (keeps GFT eigensolves cheap); a larger
-  // k-means segment is split. 0 = no bound. 512 codes cow 3 % smaller at KG 0.5 % but triples
-  // the client's basis rebuild (110 -> 330-440 ms on a loaded machine), so 256 stays.
+  // k-means segment is split. 0 = no bound (the encoder refuses 0 and anything above the
+  // format's kMaxSegmentVertices). Larger bounds code a little smaller but the client's basis
+  // rebuild grows with the cube of the segment size (README, "What the codec does").
   uint32_t max_segment_size = 256;
   // Connected pieces smaller than this are merged into a neighbouring segment.
   uint32_t min_segment_size = 16;
@@ -145,10 +146,8 @@ int choose_segments(uint32_t num_vertices);
 
 // The S values the encoder codes when S is automatic: choose_segments' value, then 8 and 16
 // (those at most N; unique). It keeps the one that codes best at equal quality
-// (codec/encoder.cpp). At KG 0.5 % the rate is a noisy function of S (up to 4 % between
-// neighbouring values, no trend with N), and among S in {2, 4, 6, 8, 12, 16, 24, 32} the best
-// of these three was within 1.5 % of the best of all on cow, dance, chicken, samba and horse
-// gallop; each further candidate costs about a fifth of a single encode.
+// (codec/encoder.cpp): the rate is a noisy function of S with no trend in N, so a few spread
+// candidates find most of the gain; each further one costs a whole transform and step search.
 std::vector<int> segment_candidates(uint32_t num_vertices);
 
 // The full analysis. Errors: kInvalid for an animation that fails validate(); kUsage for

@@ -13,6 +13,7 @@
 // tests/golden/<current version>/walker48.mocast; commit it with the version bump.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -63,6 +64,16 @@ void check_against_rd_table(const std::vector<uint8_t>& file, const Animation& o
     INFO("chunk " << c);
     REQUIRE(kg_error(original, decoded) == Approx(table[c].kg_error).epsilon(1e-4));
   }
+  // The positions themselves, not only their error: every vertex of every frame of the full
+  // decode within a bound of the original (the RMS is the KG's; a vertex permutation or a
+  // frame mix-up keeps no vertex near its place).
+  const double diagonal = bounding_box(original).diagonal();
+  double worst = 0;
+  for (size_t i = 0; i < original.positions.size(); ++i) {
+    worst = std::max(worst, double(std::fabs(original.positions[i] - decoded.positions[i])));
+  }
+  INFO("largest coordinate error " << worst / diagonal << " of the diagonal");
+  REQUIRE(worst <= 0.002 * diagonal);  // 0.0006 of the diagonal for 3.0's file
 }
 
 }  // namespace
