@@ -1,25 +1,38 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets (tests/fuzz) and runs each for a bounded time.
+# Builds the libFuzzer targets (tests/fuzz) and runs each for a bounded time under ASan + UBSan.
 #
-#   scripts/fuzz.sh [SECONDS]     # per fuzzer, default 60
+#   scripts/fuzz.sh [SECONDS] [TARGETS...]   # per target, default 60; default: every target
 #
-# Environment: MOCAST_FUZZ_BUILD_DIR (default build-fuzz), JOBS (build parallelism, default 2).
+# Targets: decoder (the .mocast decoder, structure-aware mutation that keeps CRCs right),
+# connectivity, obj, md2, md3, gltf, pc2 (the readers), protocol (the client's ServerReader and
+# the server's ClientMessage parse).
+#
+# Environment: MOCAST_FUZZ_BUILD_DIR (default build-fuzz), JOBS (build parallelism, default 2),
+# NICE (niceness of the runs, default 10), FUZZ_KEEP_CORPUS=1 (keep growing <build>/fuzz-corpus
+# instead of starting from the fresh seeds).
 #
 # The fuzzers need clang: the whole tree is configured with CMAKE_CXX_COMPILER=clang++ in its
 # own build directory, with MOCAST_SANITIZE=ON (ASan + UBSan everywhere) and
 # -fsanitize=fuzzer-no-link on every target so that libFuzzer sees coverage of the codec, not only
 # of the harness; -fno-sanitize-recover=all turns any UBSan report into a crash. The seed corpus
-# is generated at run time by gen_fuzz_corpus from the current encoder (never committed).
-# Each run starts from the fresh seeds (the format is still changing, and inputs of an older
-# encoder mostly stop at the CRC); FUZZ_KEEP_CORPUS=1 keeps growing <build>/fuzz-corpus instead.
-# Crashes and logs go to <build>/fuzz-artifacts.
+# is generated at run time by gen_fuzz_corpus from the current encoder (never committed), so
+# .mocast seeds always have the current format version. Crashes and logs go to
+# <build>/fuzz-artifacts; a crash found and fixed becomes a file in tests/fuzz/regressions/<target>/,
+# which test_fuzz_regressions replays in the ordinary test suite.
+#
+# Prints per target: runs, runs per second, coverage (libFuzzer's cov: edges and ft: features),
+# corpus size and peak RSS; the same table at the end.
 # Exit status: 0 when no fuzzer crashed, 1 when one did (its reproducer is printed), 2 on a
 # build failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-60}
+shift || true
+targets=("$@")
+[[ ${#targets[@]} -gt 0 ]] || targets=(decoder connectivity obj md2 md3 gltf pc2 protocol)
 build_dir=${MOCAST_FUZZ_BUILD_DIR:-build-fuzz}
 jobs=${JOBS:-2}
+niceness=${NICE:-10}
 
 command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ not found (apt-get install clang libclang-rt-14-dev)" >&2; exit 2; }
 
@@ -29,34 +42,51 @@ cmake -S . -B "$build_dir" \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link -fno-sanitize-recover=all" \
   -DMOCAST_SANITIZE=ON -DMOCAST_BUILD_FUZZERS=ON \
-  -DMOCAST_BUILD_TESTS=OFF -DMOCAST_BUILD_BENCH=OFF -DMOCAST_BUILD_SERVER=OFF -DMOCAST_BUILD_VIEWER=OFF \
+  -DMOCAST_BUILD_TESTS=OFF -DMOCAST_BUILD_BENCH=OFF -DMOCAST_BUILD_SERVER=ON -DMOCAST_BUILD_VIEWER=OFF \
   >"$build_dir/configure.log" 2>&1 || { cat "$build_dir/configure.log" >&2; exit 2; }
-cmake --build "$build_dir" -j"$jobs" --target fuzz_decoder fuzz_connectivity gen_fuzz_corpus || exit 2
+build_targets=(gen_fuzz_corpus)
+for t in "${targets[@]}"; do build_targets+=("fuzz_$t"); done
+nice -n "$niceness" cmake --build "$build_dir" -j"$jobs" --target "${build_targets[@]}" || exit 2
 
 fuzz_bin=$build_dir/tests/fuzz
 seeds=$build_dir/fuzz-seeds
 rm -rf "$seeds"
 # The generator's own leaks are not what we look for; its encodes run under ASan too.
-ASAN_OPTIONS=detect_leaks=0 "$fuzz_bin/gen_fuzz_corpus" "$seeds/decoder" "$seeds/connectivity" || exit 2
+ASAN_OPTIONS=detect_leaks=0 "$fuzz_bin/gen_fuzz_corpus" "$seeds/decoder" "$seeds/connectivity" "$seeds" || exit 2
 [[ "${FUZZ_KEEP_CORPUS:-0}" == 1 ]] || rm -rf "$build_dir/fuzz-corpus"
-mkdir -p "$build_dir/fuzz-corpus/decoder" "$build_dir/fuzz-corpus/connectivity" "$build_dir/fuzz-artifacts"
+mkdir -p "$build_dir/fuzz-artifacts"
 
 status=0
-for target in decoder connectivity; do
-  echo "== fuzz_$target for ${seconds}s"
+summary=()
+for target in "${targets[@]}"; do
+  echo "== fuzz_$target for ${seconds}s (nice $niceness)"
   log=$build_dir/fuzz-artifacts/fuzz_$target.log
-  # rss/malloc limits: a hostile header must not make the decoder allocate gigabytes; a unit
-  # taking more than 60 s is reported as a hang. max_len 8192: the seeds' base packets fit
-  # (a few KB), longer inputs only add refinement bits and make each run slower (a full sample
-  # decode takes ~0.3 s under the sanitizers).
-  if ! "$fuzz_bin/fuzz_$target" \
-      -max_total_time="$seconds" -timeout=60 -rss_limit_mb=2048 -malloc_limit_mb=2048 -max_len=8192 \
+  mkdir -p "$build_dir/fuzz-corpus/$target" "$seeds/$target"
+  # rss/malloc limits: a hostile header must not make anything allocate gigabytes; a unit
+  # taking more than 10 s is reported as a hang. max_len 4096: the seeds fit (the decoder's are
+  # base packets of a few KB; longer inputs only add refinement bits and make runs slower).
+  # Regression inputs of the target join the seeds.
+  extra=()
+  [[ -d tests/fuzz/regressions/$target ]] && extra+=(tests/fuzz/regressions/$target)
+  if ! nice -n "$niceness" "$fuzz_bin/fuzz_$target" \
+      -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=2048 -max_len=4096 \
       -print_final_stats=1 -artifact_prefix="$build_dir/fuzz-artifacts/fuzz_$target-" \
-      "$build_dir/fuzz-corpus/$target" "$seeds/$target" >"$log" 2>&1; then
+      "$build_dir/fuzz-corpus/$target" "$seeds/$target" "${extra[@]}" >"$log" 2>&1; then
     status=1
     echo "fuzz_$target FAILED; log: $log" >&2
-    grep -E "ERROR|SUMMARY|runtime error|fuzz_(decoder|connectivity):|Test unit written" "$log" | head -20 >&2 || true
+    grep -E "ERROR|SUMMARY|runtime error|fuzz_[a-z0-9]+:|Test unit written" "$log" | head -20 >&2 || true
   fi
-  grep -E "^stat::(number_of_executed_units|new_units_added|peak_rss_mb)|^#[0-9]+.*DONE" "$log" || true
+  runs=$(grep -oP '^stat::number_of_executed_units:\s*\K[0-9]+' "$log" || echo 0)
+  rss=$(grep -oP '^stat::peak_rss_mb:\s*\K[0-9]+' "$log" || echo 0)
+  last=$(grep -E '^#[0-9]+' "$log" | tail -1 || true)
+  cov=$(grep -oP 'cov: \K[0-9]+' <<<"$last" || echo 0)
+  ft=$(grep -oP 'ft: \K[0-9]+' <<<"$last" || echo 0)
+  corpus=$(grep -oP 'corp: \K[0-9]+' <<<"$last" || echo 0)
+  line=$(printf "%-13s %9s runs %8.0f runs/s  cov %6s  ft %6s  corpus %5s  peak RSS %5s MB" \
+    "fuzz_$target" "$runs" "$(awk -v r="$runs" -v s="$seconds" 'BEGIN{print r/s}')" "$cov" "$ft" "$corpus" "$rss")
+  echo "$line"
+  summary+=("$line")
 done
+echo "== summary (${seconds} s per target, nice $niceness, load average at the end: $(cut -d' ' -f1-3 /proc/loadavg))"
+printf '%s\n' "${summary[@]}"
 exit $status

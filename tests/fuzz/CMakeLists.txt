@@ -12,13 +12,35 @@ if(NOT CMAKE_CXX_FLAGS MATCHES "fuzzer-no-link")
 endif()
 
 set(MOCAST_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer)
-foreach(fuzzer fuzz_decoder fuzz_connectivity)
-  add_executable(${fuzzer} ${fuzzer}.cpp)
-  target_link_libraries(${fuzzer} PRIVATE mocast_codec mocast_common)
-  target_compile_options(${fuzzer} PRIVATE ${MOCAST_FUZZ_FLAGS})
-  target_link_options(${fuzzer} PRIVATE ${MOCAST_FUZZ_FLAGS})
+function(mocast_fuzzer name source)
+  add_executable(${name} ${source} ${ARGN})
+  target_link_libraries(${name} PRIVATE mocast_codec mocast_common)
+  target_compile_options(${name} PRIVATE ${MOCAST_FUZZ_FLAGS})
+  target_link_options(${name} PRIVATE ${MOCAST_FUZZ_FLAGS})
+endfunction()
+mocast_fuzzer(fuzz_decoder fuzz_decoder.cpp)
+mocast_fuzzer(fuzz_connectivity fuzz_connectivity.cpp)
+
+# One reader target per format, from one source (fuzz_reader.cpp).
+set(MOCAST_READER_FORMATS obj md2 md3 gltf pc2)
+foreach(format IN LISTS MOCAST_READER_FORMATS)
+  list(FIND MOCAST_READER_FORMATS ${format} number)
+  math(EXPR number "${number} + 1")
+  mocast_fuzzer(fuzz_${format} fuzz_reader.cpp)
+  target_compile_definitions(fuzz_${format} PRIVATE MOCAST_FUZZ_FORMAT=${number})
 endforeach()
+
+# The protocol's parsers: the client's ServerReader (compiled in, without the rest of the client
+# library and its network dependencies) and the server's ClientMessage parse.
+if(TARGET mocast_proto)
+  mocast_fuzzer(fuzz_protocol fuzz_protocol.cpp ${PROJECT_SOURCE_DIR}/client/protocol.cpp)
+  target_link_libraries(fuzz_protocol PRIVATE mocast_proto)
+endif()
 
 # The seed-corpus generator is an ordinary program (no libFuzzer main).
 add_executable(gen_fuzz_corpus gen_fuzz_corpus.cpp)
 target_link_libraries(gen_fuzz_corpus PRIVATE mocast_codec mocast_common)
+if(TARGET mocast_proto)
+  target_link_libraries(gen_fuzz_corpus PRIVATE mocast_proto)
+  target_compile_definitions(gen_fuzz_corpus PRIVATE MOCAST_HAVE_PROTO)
+endif()

@@ -7,20 +7,37 @@
 //   then add_chunk() for every CHNK section the index lists, clipped to the bytes present (a
 //   truncated transfer), then reconstruct(); the result has the shape the header declares;
 // - determinism: when decode_file() succeeds, the progressive decode (a second, independent
-//   decode of the same bytes, on two threads) gives bit-identical positions and triangles: the
+//   decode of the same bytes) gives bit-identical positions and triangles: the
 //   GFT basis rebuild must not depend on thread scheduling or uninitialised memory. (Two decodes
 //   rather than three: each costs a basis rebuild, slow under the sanitizers.)
 // - a quarter of the inputs (by a hash of the bytes, so a crash reproduces) are decoded once
 //   more with frame skipping k1 = 2, k2 = 3: the fill-from-nearest-frame path on unfiltered
 //   chunks.
+//
+// Speed: every decode runs on one thread pool of one thread made once (DecoderOptions::pool),
+// so no run starts threads; seeds are small (tests/fuzz/gen_fuzz_corpus.cpp).
+//
+// Structure-aware mutation (LLVMFuzzerCustomMutator): three mutants in four take the container
+// apart into its sections, mutate one section's bytes (or drop, duplicate or swap sections)
+// and lay the container out again with write_container, so offsets, lengths and CRCs are right
+// and the mutant reaches the section parsers instead of stopping at a checksum; the fourth is
+// libFuzzer's plain byte mutation, for the container's own checks.
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <vector>
 
+#include <random>
+#include <utility>
+
+#include "codec/container.h"
 #include "codec/decoder.h"
 #include "common/animation.h"
+#include "common/thread_pool.h"
+
+extern "C" size_t LLVMFuzzerMutate(uint8_t* data, size_t size, size_t max_size);
 
 namespace {
 
@@ -71,14 +88,55 @@ bool progressive(const uint8_t* data, size_t size, const mocast::DecoderOptions&
 
 }  // namespace
 
+mocast::ThreadPool& pool() {
+  static mocast::ThreadPool one(1);
+  return one;
+}
+
+extern "C" size_t LLVMFuzzerCustomMutator(uint8_t* data, size_t size, size_t max_size, unsigned int seed) {
+  std::minstd_rand rng(seed);
+  auto index = mocast::read_container_index(data, size);
+  if (!index.ok() || index->sections.empty() || rng() % 4 == 0) return LLVMFuzzerMutate(data, size, max_size);
+  std::vector<std::pair<uint32_t, std::vector<uint8_t>>> sections;
+  for (const mocast::SectionEntry& e : index->sections) {
+    if (e.offset > size || e.length > size - e.offset) return LLVMFuzzerMutate(data, size, max_size);
+    sections.push_back({e.type, std::vector<uint8_t>(data + e.offset, data + e.offset + e.length)});
+  }
+  const size_t k = rng() % sections.size();
+  switch (rng() % 16) {
+    case 0:  // drop a section
+      if (sections.size() > 1) sections.erase(sections.begin() + std::ptrdiff_t(k));
+      break;
+    case 1:  // duplicate one
+      sections.insert(sections.begin() + std::ptrdiff_t(k), sections[k]);
+      break;
+    case 2:  // swap two
+      std::swap(sections[k], sections[rng() % sections.size()]);
+      break;
+    default: {  // mutate one section's bytes, room to grow by up to what max_size allows
+      std::vector<uint8_t>& bytes = sections[k].second;
+      const size_t used = size - bytes.size();
+      const size_t limit = max_size > used ? max_size - used : 0;
+      const size_t old_size = bytes.size();
+      bytes.resize(std::max<size_t>(std::min(limit, old_size + 64), 1));
+      const size_t n = LLVMFuzzerMutate(bytes.data(), std::min(old_size, bytes.size()), bytes.size());
+      bytes.resize(n);
+    }
+  }
+  const std::vector<uint8_t> out = mocast::write_container(sections);
+  if (out.size() > max_size) return LLVMFuzzerMutate(data, size, max_size);
+  std::memcpy(data, out.data(), out.size());
+  return out.size();
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::vector<uint8_t> file(data, data + size);
   mocast::DecodeLimits limits;
-  limits.options.threads = 2;  // the basis rebuild's threaded path, deterministically joined
+  limits.options.pool = &pool();
   auto first = mocast::decode_file(file, limits);
   if (first.ok()) check_shape(*first);
   mocast::DecoderOptions options;
-  options.threads = 2;
+  options.pool = &pool();
   mocast::Animation second;
   const bool opened = progressive(data, size, options, second);
   // decode_file() is open() plus add_chunk() until the bytes end, stopping at the first error;
