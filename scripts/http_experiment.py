@@ -29,7 +29,6 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 import netlab  # noqa: E402
-import throttle_experiment as te  # noqa: E402  (encoding cache, server start/stop)
 
 REPO = os.path.dirname(HERE)
 
@@ -98,6 +97,8 @@ class Nginx:
 
 
 def fetch(fetch_bin, target, bandwidth, log_path, extra=()):
+    if os.path.exists(log_path):
+        os.remove(log_path)  # this script's own log of an earlier run: mocast-fetch never overwrites one
     cmd = [fetch_bin] + target + ["--log", log_path, "--json"] + list(extra)
     if bandwidth:
         cmd += ["--bandwidth", bandwidth]
@@ -123,11 +124,11 @@ def main():
     build = os.path.abspath(args.build)
     server_bin, fetch_bin = netlab.binaries(build)
     names = args.sequences.split(",")
-    files = te.encoded_files(build, server_bin, names)
+    files = netlab.encoded_files(build, server_bin, names)
     out = os.path.join(build, "experiments")
     with open("/proc/loadavg") as f:
         print(f"load average at start: {' '.join(f.read().split()[:3])} ({os.cpu_count()} cores)")
-    proc, endpoint = te.start_server(server_bin, files, 600)
+    proc, endpoint = netlab.start_server([server_bin, "--port", "0", "--quiet"] + files, 600)
     ng = Nginx(files)
     times, overhead = {}, {}
     try:
@@ -145,7 +146,7 @@ def main():
             overhead[(name, "k1/k2 2/4")] = skip
     finally:
         ng.stop()
-        te.stop_server(proc)
+        netlab.stop(proc)
 
     print()
     print(f"Time to the first coarse frame and to full quality, ms (median of {args.runs}; loopback;"
