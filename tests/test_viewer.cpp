@@ -412,6 +412,9 @@ TEST_CASE("app: a corrupt chunk is a decode error shown, not a crash") {
   ViewerApp app(std::move(src).value(), settings);
   MockRenderer r;
   REQUIRE(run_until(app, r, [&] { return app.settled(); }));
+  // settled() reads the worker's state as it is now, stats() is the snapshot of the last
+  // update(): the decode error can land between the two, so take one more snapshot.
+  app.update(0.0, r);
   CHECK(app.failed());
   CHECK_FALSE(app.stats().error.empty());
   CHECK(app.has_picture());  // the base still plays
