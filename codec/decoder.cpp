@@ -50,10 +50,6 @@ struct ProgressiveDecoder::State {
   std::vector<Eigen::MatrixXf> directions;
   std::vector<bool> group_dirty;
   std::vector<bool> segment_dirty;
-  // Per group: the blocks of one mode and how many of them are temporal; per segment: its
-  // position among its group's segments.
-  std::vector<uint32_t> blocks_per_mode, temporal_blocks;
-  std::vector<uint32_t> position_in_group;
   // F * N * 3 in the output vertex numbering; allocated by the first reconstruct().
   std::vector<float> positions;
   // Working memory of reconstruct_segment(), one per reconstruction thread, sized for the
@@ -72,8 +68,8 @@ struct ProgressiveDecoder::State {
 
   Status decode_chunk_payload(const uint8_t* payload, size_t size, bool truncated);
   uint32_t spatial_block(uint32_t segment, uint32_t mode) const {
-    const uint32_t g = layout.segments[segment].group;
-    return layout.first_block_of_group[g] + mode * blocks_per_mode[g] + temporal_blocks[g] + position_in_group[segment];
+    const CodedSegment& s = layout.segments[segment];
+    return layout.groups[s.group].spatial_block(mode, s.position_in_group);
   }
   // The temporal factor of group g from the temporal blocks `take` accepts.
   template <class Take>
@@ -159,15 +155,6 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
   s->directions.resize(group_count);
   s->group_dirty.assign(group_count, true);
   s->segment_dirty.assign(s->layout.segments.size(), true);
-  s->position_in_group.assign(s->layout.segments.size(), 0);
-  for (uint32_t g = 0; g < group_count; ++g) {
-    const CodedGroup& group = s->layout.groups[g];
-    uint32_t levels = 0;
-    for (int level = 0; level <= kMaxSkipLevel; ++level) levels += !level_ranks(s->layout.frames_of_group(g), level).empty();
-    s->temporal_blocks.push_back(levels);
-    s->blocks_per_mode.push_back(levels + uint32_t(group.segments.size()));
-    for (uint32_t i = 0; i < group.segments.size(); ++i) s->position_in_group[group.segments[i]] = i;
-  }
 
   const SectionEntry& base_chunk = s->index.sections[s->index.chunk_sections[0]];
   MOCAST_RETURN_IF_ERROR(s->decode_chunk_payload(section_data(data, base_chunk), size_t(base_chunk.length), false));
@@ -303,8 +290,8 @@ Eigen::MatrixXf ProgressiveDecoder::State::synthesise_directions(uint32_t g, Tak
   std::vector<std::vector<uint32_t>> ranks(size_t(kMaxSkipLevel) + 1);
   for (int level = 0; level <= kMaxSkipLevel; ++level) ranks[size_t(level)] = level_ranks(count, level);
   for (uint32_t j = 0; j < modes; ++j) {
-    for (uint32_t t = 0; t < temporal_blocks[g]; ++t) {
-      const uint32_t b = layout.first_block_of_group[g] + j * blocks_per_mode[g] + t;
+    for (uint32_t t = 0; t < group.temporal_blocks; ++t) {
+      const uint32_t b = group.temporal_block(j, t);
       const Block& block = layout.blocks[b];
       if (!take(block) || layout.block_top_plane[b] < 0) continue;
       coefficients.resize(size_t(block.size) * 3);
@@ -330,8 +317,8 @@ double ProgressiveDecoder::skipped_energy(const FrameSkip& skip) const {
     const uint32_t modes = uint32_t(group.sigma.size());
     bool any = false;
     for (uint32_t j = 0; j < modes && !any; ++j) {
-      for (uint32_t t = 0; t < s.temporal_blocks[g]; ++t) {
-        any |= !is_block_sent(s.layout, s.layout.blocks[s.layout.first_block_of_group[g] + j * s.blocks_per_mode[g] + t], skip);
+      for (uint32_t t = 0; t < group.temporal_blocks; ++t) {
+        any |= !is_block_sent(s.layout, s.layout.blocks[group.temporal_block(j, t)], skip);
       }
     }
     if (!any) continue;

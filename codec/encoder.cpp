@@ -335,10 +335,7 @@ Quantised quantise(const Transformed& t, double step) {
         for (int a = 0; a < 3; ++a) out[3 * i + size_t(a)] = group.temporal(block.mode, 3 * ranks[i] + a);
       }
     } else {
-      const CodedGroup& coded_group = q.layout.groups[block.group];
-      const size_t position = size_t(std::find(coded_group.segments.begin(), coded_group.segments.end(), block.segment) -
-                                     coded_group.segments.begin());
-      const uint32_t row = t.groups[block.group].segment_rows[position];
+      const uint32_t row = t.groups[block.group].segment_rows[q.layout.segments[block.segment].position_in_group];
       for (uint32_t i = 0; i < block.size; ++i) out[i] = group.spatial(row + i, block.mode);
     }
     const int channels = block.channels();

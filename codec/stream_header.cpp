@@ -58,8 +58,8 @@ StatusOr<StreamHeader> read_meta(const uint8_t* data, size_t size) {
   if (!(h.signal_energy >= 0) || !(h.signal_energy < 1e300)) {
     return make_error(ErrorCode::kCorrupt, "META: signal energy out of range");
   }
-  for (float& v : h.box_min) MOCAST_RETURN_IF_ERROR(r.f32(v, "META bounding box"));
-  for (float& v : h.box_max) MOCAST_RETURN_IF_ERROR(r.f32(v, "META bounding box"));
+  for (float& corner : h.box_min) MOCAST_RETURN_IF_ERROR(r.f32(corner, "META bounding box"));
+  for (float& corner : h.box_max) MOCAST_RETURN_IF_ERROR(r.f32(corner, "META bounding box"));
   for (int a = 0; a < 3; ++a) {
     if (!std::isfinite(h.box_min[a]) || !std::isfinite(h.box_max[a]) || h.box_min[a] > h.box_max[a] ||
         std::fabs(h.box_min[a]) > 1e30f || std::fabs(h.box_max[a]) > 1e30f) {
@@ -235,9 +235,7 @@ StatusOr<StreamMaps> read_maps(const uint8_t* data, size_t size, const StreamHea
         codes[j] = codes[j - 1] - int32_t(v);
       }
     }
-    uint32_t levels = 0;
-    for (int level = 0; level <= kMaxSkipLevel; ++level) levels += frames > (1u << level) || level == kMaxSkipLevel;
-    total_blocks += uint64_t(codes.size()) * (levels + group_extent[g].segments);
+    total_blocks += uint64_t(codes.size()) * (temporal_level_count(frames) + group_extent[g].segments);
   }
   MOCAST_RETURN_IF_ERROR(r.varint_max(v, std::min<uint64_t>(total_blocks, r.left()), "MAPS block count"));
   if (v != total_blocks) {

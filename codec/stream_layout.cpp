@@ -21,6 +21,12 @@ std::vector<uint32_t> level_ranks(uint32_t count, int level) {
   return out;
 }
 
+uint32_t temporal_level_count(uint32_t count) {
+  uint32_t levels = 1;  // kMaxSkipLevel
+  for (int level = 0; level < kMaxSkipLevel; ++level) levels += count > (1u << level);
+  return levels;
+}
+
 std::vector<Unit> stream_units(const std::vector<int8_t>& block_top_plane) {
   int top = -1;
   for (int8_t p : block_top_plane) top = std::max<int>(top, p);
@@ -80,14 +86,17 @@ StreamLayout make_stream_layout(uint32_t num_vertices, const LayoutMaps& maps) {
       segment.group = first_group + maps.group_of_segment[c][s];
       CodedGroup& group = layout.groups[segment.group];
       segment.motion_class = group.motion_class;
+      segment.position_in_group = uint32_t(group.segments.size());
       group.segments.push_back(uint32_t(first_segment + s));
       group.num_vertices += uint32_t(segment.vertices.size());
     }
   }
   for (uint32_t g = 0; g < layout.groups.size(); ++g) {
-    const CodedGroup& group = layout.groups[g];
-    layout.first_block_of_group.push_back(uint32_t(layout.blocks.size()));
+    CodedGroup& group = layout.groups[g];
     const uint32_t frames = layout.frames_of_group(g);
+    group.first_block = uint32_t(layout.blocks.size());
+    group.temporal_blocks = temporal_level_count(frames);
+    group.blocks_per_mode = group.temporal_blocks + uint32_t(group.segments.size());
     std::vector<uint32_t> level_sizes(kMaxSkipLevel + 1);
     for (uint32_t r = 0; r < frames; ++r) ++level_sizes[size_t(level_of_rank(r))];
     for (uint32_t mode = 0; mode < group.sigma.size(); ++mode) {
@@ -144,11 +153,7 @@ uint32_t lane_of_block(const StreamLayout& layout, const Block& block) {
 int64_t reference_block(const StreamLayout& layout, uint32_t b) {
   const Block& block = layout.blocks[b];
   if (block.mode == 0) return -1;
-  const uint32_t first = layout.first_block_of_group[block.group];
-  const uint32_t modes = uint32_t(layout.groups[block.group].sigma.size());
-  const uint32_t end = block.group + 1 < layout.groups.size() ? layout.first_block_of_group[block.group + 1]
-                                                               : uint32_t(layout.blocks.size());
-  return int64_t(b) - int64_t((end - first) / modes);
+  return int64_t(b) - int64_t(layout.groups[block.group].blocks_per_mode);
 }
 
 bool is_lane_sent(uint32_t lane, const FrameSkip& skip) {

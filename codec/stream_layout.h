@@ -24,6 +24,7 @@ namespace mocast {
 struct CodedSegment {
   uint32_t cluster = 0;
   uint32_t group = 0;              // index into StreamLayout::groups
+  uint32_t position_in_group = 0;  // index into its group's segments
   std::vector<uint32_t> vertices;  // ascending (in the coded vertex numbering)
   MotionClass motion_class = MotionClass::kDrastic;  // the group's
 };
@@ -35,6 +36,15 @@ struct CodedGroup {
   MotionClass motion_class = MotionClass::kDrastic;
   std::vector<double> sigma;       // per mode, the dequantised scale (mode_scale)
   uint32_t num_vertices = 0;       // over its segments
+  // Its blocks: mode j's start at first_block + j * blocks_per_mode, its temporal blocks
+  // (one per existing level, coarsest first) before its spatial ones (one per segment).
+  uint32_t first_block = 0;
+  uint32_t temporal_blocks = 0;
+  uint32_t blocks_per_mode = 0;
+  uint32_t spatial_block(uint32_t mode, uint32_t position_in_group) const {
+    return first_block + mode * blocks_per_mode + temporal_blocks + position_in_group;
+  }
+  uint32_t temporal_block(uint32_t mode, uint32_t index) const { return first_block + mode * blocks_per_mode + index; }
 };
 
 // Levels of the temporal transform a block can hold: rank r > 0 is at level
@@ -44,6 +54,9 @@ inline constexpr int kMaxSkipLevel = std::countr_zero(kMaxSpacing);  // 7
 int level_of_rank(uint32_t rank);
 // Ranks of `count` at `level`, ascending.
 std::vector<uint32_t> level_ranks(uint32_t count, int level);
+// Levels that hold a rank of `count` frames: level l < kMaxSkipLevel iff count > 2^l, and
+// kMaxSkipLevel always (rank 0).
+uint32_t temporal_level_count(uint32_t count);
 
 enum class BlockKind : uint8_t { kTemporal = 0, kSpatial = 1 };
 
@@ -83,7 +96,6 @@ struct StreamLayout {
   // (kMaxSkipLevel) down to 0 (levels without ranks omitted), then the spatial blocks of its
   // segments in order.
   std::vector<Block> blocks;
-  std::vector<uint32_t> first_block_of_group;
   std::vector<int8_t> block_top_plane;              // per block; -1 for an all-zero block
 
   std::vector<Unit> units() const;
