@@ -881,8 +881,12 @@ TEST_CASE("a client dribbling a frame a byte at a time is cut off by the frame d
   raw.send(subscribe_message(50'000));
   const auto start = Clock::now();
   boost::system::error_code ec;
+  // The header announces a 256-byte body and the body comes a byte at a time: the frame can never
+  // complete within the loop, however late the watchdog runs (dribbling the header itself would
+  // complete it after four bytes, a malformed empty frame if the watchdog is late under load).
+  asio::write(raw.socket, asio::buffer("\x00\x00\x01\x00", 4), ec);
   for (int i = 0; i < 20 && !any_reason_contains(srv, "frame timeout"); ++i) {
-    asio::write(raw.socket, asio::buffer("\x00", 1), ec);  // a header that never completes
+    asio::write(raw.socket, asio::buffer("\x08", 1), ec);
     std::this_thread::sleep_for(200ms);
   }
   CHECK(any_reason_contains(srv, "frame not received within the frame timeout"));
