@@ -1,6 +1,7 @@
 // Motion-aware analysis (paper §4, §5, §7.4.1, §7.4.3; ../shared/design/ALGORITHM.md 1-3, 7, 9):
 // motion features of vertex trajectories, temporal clustering of frames, spatial segmentation
 // of each cluster into connected, size-bounded segments, motion classes, motion curves.
+// One source file per stage; codec/analysis.cpp has the entry points and names the others.
 //
 // Deterministic: the same animation and options give the same result on every run and with any
 // number of threads. The decoder never runs this: the encoder sends its result.
@@ -21,7 +22,7 @@ namespace mocast {
 
 // Per-vertex, per-frame trajectory features, frame-major: index f * N + v.
 //
-// Rules (paper §4 with the open points settled; codec/analysis.cpp has the reasoning):
+// Rules (paper §4 with the open points settled; codec/motion_features.cpp has the reasoning):
 // - Forward differences of the trajectory r(j) = p(v, j): r'(j) = r(j+1) - r(j),
 //   r''(j) = r'(j+1) - r'(j), r'''(j) = r''(j+1) - r''(j); where a difference does not exist
 //   at the end of the sequence the last available one is reused (r'(F-1) = r'(F-2), ...).
