@@ -6,7 +6,8 @@ other: sessions completed, failures, payload throughput and the CPU of the servi
 
 Usage: /usr/bin/python3 scripts/http_load.py [--build DIR] [--clients 500] [--seconds 10]
        [--bandwidth 1M] [--sequence pcow] [--workers 2]
-The file is encoded once as scripts/throttle_experiment.py encodes it (cached).
+The file is encoded once as the other experiments encode it (netlab.encoded_files, cached).
+Exits 2 when a program is not built or a server does not start.
 """
 import argparse
 import os
@@ -16,7 +17,7 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-import throttle_experiment as te  # noqa: E402
+import netlab  # noqa: E402
 from http_experiment import Nginx  # noqa: E402
 
 REPO = os.path.dirname(HERE)
@@ -58,12 +59,9 @@ def main():
     ap.add_argument("--workers", type=int, default=2, help="nginx workers and mocast-server io threads")
     args = ap.parse_args()
     build = os.path.abspath(args.build)
-    server_bin = os.path.join(build, "server", "mocast-server")
-    load_bin = os.path.join(build, "client", "mocast-stream-load")
-    for b in (server_bin, load_bin):
-        if not os.path.exists(b):
-            raise SystemExit(f"missing {b}: build mocast-server and mocast-stream-load first")
-    [path] = te.encoded_files(build, server_bin, [args.sequence])
+    server_bin = netlab.program(build, "server/mocast-server")
+    load_bin = netlab.program(build, "client/mocast-stream-load")
+    [path] = netlab.encoded_files(build, server_bin, [args.sequence])
     with open("/proc/loadavg") as f:
         print(f"load average at start: {' '.join(f.read().split()[:3])} ({os.cpu_count()} cores)")
     results = {}
@@ -73,18 +71,14 @@ def main():
     finally:
         ng.stop()
     # All clients come from one loopback address: the per-address limit is lifted.
-    proc = subprocess.Popen([server_bin, "--port", "0", "--quiet", "--threads", str(args.workers),
-                             "--max-per-address", "0", path],
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    proc, endpoint = netlab.start_server([server_bin, "--port", "0", "--quiet", "--threads", str(args.workers),
+                                          "--max-per-address", "0", path], 60, stderr=subprocess.DEVNULL)
     try:
-        line = proc.stdout.readline()
-        if not line.startswith("listening on "):
-            raise SystemExit(f"mocast-server did not start: {line!r}")
-        port = line.split()[-1].rsplit(":", 1)[1]
+        port = endpoint.rsplit(":", 1)[1]
         results["mocast-server (TCP)"] = run_load(load_bin, ["--port", port, "--name", args.sequence], args,
                                                   lambda: [proc.pid])
     finally:
-        te.stop_server(proc)
+        netlab.stop(proc)
 
     print()
     print(f"{args.clients} concurrent clients, {args.bandwidth}bit/s each, {args.seconds:.0f} s, {args.sequence} "
