@@ -42,6 +42,13 @@ http {
     image/png png;
     model/gltf-binary glb;
   }
+  # The web viewer's site (web/build_site.mjs): a file named by a hash of its content never
+  # changes, so browsers keep it without asking again; index.html they revalidate. Each has a
+  # gzip copy beside it, sent to a browser that takes gzip.
+  map \$uri \$page_cache_control {
+    "~-[0-9A-Z]{8}\.(js|css|wasm)\$" "public, max-age=31536000, immutable";
+    default "no-cache";
+  }
   sendfile on;
   keepalive_requests 100000;
   keepalive_timeout 60s;
@@ -49,6 +56,10 @@ http {
     listen 127.0.0.1:$port backlog=4096;
     root $root;
     location /norange/ { max_ranges 0; }
+    location ~ \.(html|js|css|wasm)\$ {
+      gzip_static on;
+      add_header Cache-Control \$page_cache_control;
+    }
   }
 }
 CONF

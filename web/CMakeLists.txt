@@ -1,7 +1,8 @@
 # The browser viewer (web/README in the top-level README): the progressive decoder compiled to
 # WebAssembly with emscripten (web/wasm, its own CMake project, configured by emcmake), the
-# page (web/page), three.js from npm, all assembled into <build>/web/site; and the browser test
-# (web/test/browser_test.mjs: nginx, Debian's chromium through playwright-core).
+# page (web/page), bundled with three.js from npm by esbuild, all assembled into
+# <build>/web/site by web/build_site.mjs; and the browser test (web/test/browser_test.mjs:
+# nginx, Debian's chromium through playwright-core).
 #
 # Without emcmake, node or npm the WebAssembly build is skipped with a message, and the
 # browser test is registered as a test that prints why and is reported as skipped.
@@ -9,6 +10,7 @@ include(ExternalProject)
 
 set(MOCAST_WEB_DIR ${CMAKE_BINARY_DIR}/web)
 set(MOCAST_WEB_SITE ${MOCAST_WEB_DIR}/site)
+set(MOCAST_WEB_DECODER ${MOCAST_WEB_DIR}/decoder)
 set(MOCAST_WEB_NPM ${MOCAST_WEB_DIR}/npm)
 
 find_program(MOCAST_EMCMAKE emcmake)
@@ -38,7 +40,7 @@ endif()
 add_custom_command(OUTPUT ${MOCAST_WEB_NPM}/.fetched
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fetch_npm.sh ${MOCAST_WEB_NPM}
   DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fetch_npm.sh
-  COMMENT "web: fetching three, playwright-core and zstd-napi from npm into ${MOCAST_WEB_NPM}")
+  COMMENT "web: fetching three, esbuild, playwright-core and zstd-napi from npm into ${MOCAST_WEB_NPM}")
 add_custom_target(mocast_web_npm DEPENDS ${MOCAST_WEB_NPM}/.fetched)
 
 # The decoder: emscripten's tools run on Node, which finds Debian's acorn only through NODE_PATH.
@@ -52,28 +54,19 @@ ExternalProject_Add(mocast_wasm
     -DCMAKE_BUILD_TYPE=Release -DMOCAST_ROOT=${PROJECT_SOURCE_DIR}
     -DMOCAST_DECODER_SOURCES=${decoder_sources}
     -DMOCAST_ZSTD_LIB=${MOCAST_WEB_NPM}/node_modules/zstd-napi/deps/zstd/lib
-    -DMOCAST_WEB_OUT=${MOCAST_WEB_SITE}
+    -DMOCAST_WEB_OUT=${MOCAST_WEB_DECODER}
   BUILD_COMMAND ${web_env} ${CMAKE_COMMAND} --build <BINARY_DIR>
   INSTALL_COMMAND ""
   BUILD_ALWAYS TRUE
   DEPENDS mocast_web_npm)
 
-# The site: the page, three.js (its module build and the example modules the page imports)
-# and the decoder.
+# The site: the page's modules bundled with three.js, the decoder and the style sheet under
+# hashed names, index.html, gzip copies (web/build_site.mjs).
 file(GLOB web_page_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/page/*)
-set(three ${MOCAST_WEB_NPM}/node_modules/three)
-set(three_out ${MOCAST_WEB_SITE}/three)
 add_custom_target(mocast_web_site ALL
-  COMMAND ${CMAKE_COMMAND} -E make_directory ${three_out}/build ${three_out}/examples/jsm/controls
-          ${three_out}/examples/jsm/loaders ${three_out}/examples/jsm/exporters ${three_out}/examples/jsm/utils
-  COMMAND ${CMAKE_COMMAND} -E copy ${web_page_files} ${MOCAST_WEB_SITE}/
-  COMMAND ${CMAKE_COMMAND} -E copy ${three}/build/three.module.js ${three}/build/three.core.js ${three_out}/build/
-  COMMAND ${CMAKE_COMMAND} -E copy ${three}/examples/jsm/controls/OrbitControls.js ${three_out}/examples/jsm/controls/
-  COMMAND ${CMAKE_COMMAND} -E copy ${three}/examples/jsm/loaders/GLTFLoader.js ${three_out}/examples/jsm/loaders/
-  COMMAND ${CMAKE_COMMAND} -E copy ${three}/examples/jsm/exporters/GLTFExporter.js ${three_out}/examples/jsm/exporters/
-  COMMAND ${CMAKE_COMMAND} -E copy ${three}/examples/jsm/utils/BufferGeometryUtils.js
-          ${three}/examples/jsm/utils/SkeletonUtils.js ${three_out}/examples/jsm/utils/
-  DEPENDS mocast_wasm mocast_web_npm ${web_page_files}
+  COMMAND ${MOCAST_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/build_site.mjs --page ${CMAKE_CURRENT_SOURCE_DIR}/page
+          --npm ${MOCAST_WEB_NPM} --decoder ${MOCAST_WEB_DECODER} --out ${MOCAST_WEB_SITE}
+  DEPENDS mocast_wasm mocast_web_npm ${web_page_files} ${CMAKE_CURRENT_SOURCE_DIR}/build_site.mjs
   COMMENT "web: assembling the site in ${MOCAST_WEB_SITE}")
 
 # The browser test: a real nginx serves the site and a sample encode, Debian's chromium renders

@@ -1,7 +1,8 @@
 // The web viewer's figures (web/bench/run_web_bench.sh runs it): the WebAssembly decoder's time
 // for the whole cow stream in Chromium beside the native decoder's, the size of the .wasm and
-// .js, and the time from opening the page to the first coarse frame at 4.49 Mbit/s (the page's
-// own pacing, the decoder loaded from the browser's cache). A real nginx serves everything.
+// .js and of everything the page loads, and the time from opening the page to the first coarse
+// frame drawn at 4.49 Mbit/s (the page's own pacing, the page and decoder from the browser's
+// cache), with the page clock's times of its steps. A real nginx serves everything.
 // Usage: node web/bench/web_bench.mjs [--build build] [--runs 5] [--sequence pcow]
 import { spawn, spawnSync } from 'node:child_process';
 import { createRequire } from 'node:module';
@@ -9,7 +10,6 @@ import fs from 'node:fs';
 import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
-import zlib from 'node:zlib';
 
 const argv = process.argv.slice(2);
 const opt = (name, def) => { const i = argv.indexOf(`--${name}`); return i >= 0 ? argv[i + 1] : def; };
@@ -20,7 +20,7 @@ const repo = path.resolve(path.dirname(new URL(import.meta.url).pathname), '..',
 const site = path.join(build, 'web', 'site');
 const mocast = path.join(build, 'codec', 'cli', 'mocast');
 const chromiumPath = '/usr/bin/chromium';
-for (const [f, why] of [[path.join(site, 'mocast_decoder.wasm'), 'build the default target (needs emscripten)'],
+for (const [f, why] of [[path.join(site, 'manifest.json'), 'build the default target (needs emscripten)'],
                         [mocast, 'build the mocast target'], [chromiumPath, 'scripts/setup.sh installs chromium']]) {
   if (!fs.existsSync(f)) { console.error(`missing ${f}: ${why}`); process.exit(2); }
 }
@@ -78,26 +78,32 @@ try {
   const wasm = await page.evaluate(async ([url, n]) => window.mocastViewer.benchDecode(url, n), [`${sequence}.mocast`, runs]);
 
   // Page open -> first coarse frame at 4.49 Mbit/s; the first visit above filled the cache.
-  const first = [], complete = [], parts = [];
+  const first = [], complete = [], steps = [];
   for (let r = 0; r < runs; ++r) {
     await page.goto(`${base}&cap=4.49`);
     await page.waitForFunction(() => window.mocastViewer && ['complete', 'error'].includes(window.mocastViewer.state.phase), null, { timeout: 120000 });
     const s = await page.evaluate(() => window.mocastViewer.state);
     if (s.phase !== 'complete') throw new Error(`page error: ${s.error}`);
     first.push(s.firstFrameMs);
-    parts.push([s.moduleMs, s.baseInMs, s.openMs, s.firstFrameMs]);
+    steps.push(s);
     complete.push(s.completeMs);
   }
-  const js = fs.statSync(path.join(site, 'mocast_decoder.js')).size;
-  const wasmBytes = fs.statSync(path.join(site, 'mocast_decoder.wasm')).size;
-  const gz = (f) => zlib.gzipSync(fs.readFileSync(path.join(site, f)), { level: 9 }).length;
+  const manifest = JSON.parse(fs.readFileSync(path.join(site, 'manifest.json'), 'utf8'));
+  const file = (name) => manifest.files.find((f) => f.name === name);
+  const js = file(manifest.decoder.js), wasmFile = file(manifest.decoder.wasm);
+  const initial = manifest.files.filter((f) => f.initial);
+  const sum = (fs, k) => fs.reduce((a, f) => a + f[k], 0);
   const load = os.loadavg().map((x) => x.toFixed(1)).join(' / ');
   console.log(`web viewer figures (${sequence}, ${streamBytes} bytes, ${runs} runs; load average ${load} on ${os.cpus().length} cores)`);
   console.log(`decode of the whole stream: wasm in chromium ${wasm.toFixed(1)} ms (best, single thread), native ${native.toFixed(1)} ms (best, mocast decode, ${os.cpus().length} threads): ${(wasm / native).toFixed(2)}x`);
-  console.log(`decoder size: mocast_decoder.wasm ${wasmBytes} B + mocast_decoder.js ${js} B = ${wasmBytes + js} B (gzip -9: ${gz('mocast_decoder.wasm') + gz('mocast_decoder.js')} B)`);
+  console.log(`decoder size: mocast_decoder.wasm ${wasmFile.bytes} B + mocast_decoder.js ${js.bytes} B = ${wasmFile.bytes + js.bytes} B (gzip -9: ${wasmFile.gzip + js.gzip} B)`);
+  console.log(`page size: ${initial.length} files loaded before the first frame, ${sum(initial, 'bytes')} B (gzip -9: ${sum(initial, 'gzip')} B): ${initial.map((f) => f.name).join(' ')}`);
   console.log(`page open -> first coarse frame at 4.49 Mbit/s: median ${median(first).toFixed(0)} ms (min ${Math.min(...first).toFixed(0)}, max ${Math.max(...first).toFixed(0)}); -> complete: median ${median(complete).toFixed(0)} ms`);
-  const m = (i) => median(parts.map((p) => p[i] - (i ? p[i - 1] : 0))).toFixed(0);
-  console.log(`  of which (medians, ms): page and decoder loaded ${m(0)}, header + index + base packet fetched ${m(1)}, base decoded ${m(2)}, reconstructed and drawn ${m(3)}`);
+  // The steps overlap (the base packet is fetched while the decoder and three.js load), so
+  // they are given as times on the page clock, not as parts of a sum.
+  const m = (k) => median(steps.map((s) => s[k])).toFixed(0);
+  console.log(`  page clock (medians, ms since opening): base packet requested ${m('baseRequestMs')}, decoder loaded ${m('moduleMs')}, ` +
+              `base packet in ${m('baseInMs')}, three.js and viewer loaded ${m('viewerMs')}, base decoded ${m('openMs')}, first frame drawn ${m('firstFrameMs')}`);
 } finally {
   await browser.close();
   nginx.kill('SIGTERM');

@@ -86,9 +86,23 @@ export class Decoder {
   get fileBytes() { return this.mod._mc_file_bytes(this.s); }
 }
 
+// The session's settings from the panel's fields or the page's URL: get(name) gives the text
+// of k1, k2, target (KG %) and cap (Mbit/s), or null.
+export function sessionOptions(get) {
+  const num = (name) => Number(get(name)) || 0;
+  return {
+    k1: Math.max(1, num('k1') || 1),
+    k2: Math.max(1, num('k2') || 1),
+    targetKg: Math.max(0, num('target')),
+    capBitsPerS: Math.max(0, num('cap')) * 1e6,
+  };
+}
+
 // Fetches and decodes one stream; calls onPayload(c) after payload c (0 = base) is decoded.
+// `prefetch` (index.html's window.mocastPrefetch): the range requests the page started before
+// the decoder had loaded, taken over when they are the ranges this stream asks for.
 export class RangeStream {
-  constructor(mod, url, { k1 = 1, k2 = 1, targetKg = 0, budget = 0, capBitsPerS = 0 } = {}) {
+  constructor(mod, url, { k1 = 1, k2 = 1, targetKg = 0, budget = 0, capBitsPerS = 0 } = {}, prefetch = null) {
     this.mod = mod;
     this.url = url;
     this.k1 = k1;
@@ -96,13 +110,21 @@ export class RangeStream {
     this.dec = new Decoder(mod);
     this.bytes = 0;          // payload bytes received
     this.wireBytes = 0;      // body bytes received (probes included)
-    this.busySeconds = 0;    // time spent receiving bodies, for the measured bandwidth
+    this.busySeconds = 0;    // time spent receiving bodies, and their bytes: the measured bandwidth
+    this.busyBytes = 0;
     this.requests = 0;
     this.validator = null;   // ETag (or Last-Modified) and size of the file: it must not change
     this.cancelled = false;
     this.limits = { targetKg, budget };
     this.capBitsPerS = capBitsPerS;
     this.wake = null;
+    this.prefetch = prefetch && prefetch.url === url ? prefetch : null;
+    this.linkFreeAt = 0;     // with a cap: when the prefetched ranges were through the link (s)
+    this.baseRequestMs = null;  // page clock when the base packet's range was requested
+    this.baseResponseMs = null; // ... when its response began to arrive
+    this.lastRequest = null;    // the last range's { requestedAt, respondedAt }
+    this.baseInMs = null;       // ... when its bytes were in
+    this.openMs = null;         // ... when the decoder was open on it
   }
 
   setCap(bitsPerS) {
@@ -128,18 +150,37 @@ export class RangeStream {
     for (let w; (w = m._mc_wait_for(s, 0, now())) > 0 && !this.cancelled;) await sleep(w);
   }
 
+  // The prefetched request for [begin, end), if there is one (each is taken once).
+  async takePrefetched(begin, end) {
+    const p = this.prefetch;
+    if (!p) return null;
+    let r = null;
+    if (p.probe && p.probe.begin === begin && p.probe.end === end) {
+      r = p.probe;
+      p.probe = null;
+    } else if (p.base && begin === kIndexProbeBytes) {
+      const base = await p.base;
+      p.base = null;
+      if (base && base.end === end) r = base;
+    }
+    if (!p.probe && !p.base) this.prefetch = null;
+    return r;
+  }
+
   // Bytes [begin, end) of the file by one range request.
   async get(begin, end) {
-    const started = now();
-    let resp;
+    let started = now();
+    let resp, early = null;
     try {
-      // The page's first request may already be under way (index.html starts it early).
-      const early = globalThis.mocastProbe;
-      if (early && early.url === this.url && begin === 0 && end === kIndexProbeBytes) {
-        globalThis.mocastProbe = null;
+      early = await this.takePrefetched(begin, end);
+      if (early) {
+        started = early.requestedAt / 1000;
         resp = await early.response;
+        this.lastRequest = early;
       } else {
+        const requestedAt = performance.now();
         resp = await fetch(this.url, { headers: { Range: `bytes=${begin}-${end - 1}` }, cache: 'no-store' });
+        this.lastRequest = { requestedAt, respondedAt: performance.now() };
       }
     } catch (e) {
       throw new StreamError(`cannot fetch ${this.url}: ${e.message}`);
@@ -167,19 +208,29 @@ export class RangeStream {
       const { done, value } = await reader.read();
       if (done) break;
       if (got + value.length > want) throw new StreamError(`${what}: more bytes than asked for`);
-      await this.pace(value.length);
+      if (!early) await this.pace(value.length);
       out.set(value, got);
       got += value.length;
       this.wireBytes += value.length;
     }
-    this.busySeconds += now() - started;
     if (got !== want) throw new StreamError(`${what}: short response (${got} of ${want} bytes)`);
+    if (early && this.capBitsPerS > 0) {
+      // The cap's link carried the prefetched ranges back to back from their requests on,
+      // whatever the page was doing meanwhile: their bytes are in once it is through them.
+      this.linkFreeAt = Math.max(this.linkFreeAt, started) + got * 8 / this.capBitsPerS;
+      if (this.linkFreeAt > now()) await sleep(this.linkFreeAt - now());
+    }
+    if (!early || this.capBitsPerS > 0) {
+      // Without a cap, a prefetched range's time says nothing about the link (its bytes
+      // waited for the page): it is left out of the measured bandwidth.
+      this.busySeconds += now() - started;
+      this.busyBytes += got;
+    }
     return out;
   }
 
   // Header, index and base packet; the decoder is open afterwards.
-  // onBaseIn(ms) is called when the base packet's bytes are in, before decoding.
-  async openBase(onBaseIn = () => {}) {
+  async openBase() {
     this.setCap(this.capBitsPerS);
     let head = await this.get(0, kIndexProbeBytes);
     const need = this.dec.headerSize(head);
@@ -195,10 +246,13 @@ export class RangeStream {
     }
     const baseEnd = this.dec.baseEnd;
     const base = head.length >= baseEnd ? head.subarray(0, baseEnd) : concat(head, await this.get(head.length, baseEnd));
-    onBaseIn(performance.now());
+    this.baseInMs = performance.now();
+    this.baseRequestMs = this.lastRequest.requestedAt;
+    this.baseResponseMs = this.lastRequest.respondedAt;
     this.dec.open(base, this.k1, this.k2);
     this.mod._mc_set_limits(this.dec.s, this.limits.targetKg, this.limits.budget);
     this.bytes = baseEnd;
+    this.openMs = performance.now();
   }
 
   skipping() { return this.k1 > 1 || this.k2 > 1; }

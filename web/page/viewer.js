@@ -9,8 +9,7 @@
 // export, and a few hooks (see the end of this file).
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
-import { GLTFExporter } from 'three/addons/exporters/GLTFExporter.js';
-import { loadModule, RangeStream, Decoder, StreamError } from './stream.js';
+import { RangeStream, Decoder, StreamError, sessionOptions } from './stream.js';
 
 const params = new URLSearchParams(location.search);
 const $ = (id) => document.getElementById(id);
@@ -19,10 +18,14 @@ const state = {
   phase: 'loading',
   log: [],            // per payload: chunk, bytes, bpvf, kgReported, kgTrue, ms (since page start)
   error: null,
-  firstFrameMs: null,
+  firstFrameMs: null,  // the base's first frame drawn (page clock, ms since navigation)
   completeMs: null,
-  // Page clock (ms since navigation) at: decoder loaded, base packet in, decoder open.
+  // Page clock at: this script (and so three.js) loaded, decoder loaded, base packet's range
+  // requested, its response arriving, its bytes taken by the decoder, decoder open on it.
+  viewerMs: performance.now(),
   moduleMs: null,
+  baseRequestMs: null,
+  baseResponseMs: null,
   baseInMs: null,
   openMs: null,
 };
@@ -59,9 +62,15 @@ scene.add(sun);
 const material = new THREE.MeshStandardMaterial({ color: 0xc8c0b4, roughness: 0.7, metalness: 0.0,
                                                   side: THREE.DoubleSide });
 let mesh = null;
-// The material's shaders compile while the base packet is on its way, not after it.
-renderer.compile(new THREE.Mesh(new THREE.BufferGeometry().setAttribute('position',
-  new THREE.BufferAttribute(new Float32Array(9), 3)), material), camera);
+// The material's shaders compile while the base packet is on its way, not at the first frame:
+// with the scene's lights, which are part of the program.
+{
+  const warm = new THREE.Mesh(new THREE.BufferGeometry().setAttribute('position',
+    new THREE.BufferAttribute(new Float32Array(9), 3)), material);
+  scene.add(warm);
+  renderer.compile(scene, camera);
+  scene.remove(warm);
+}
 
 const anim = {
   numVertices: 0, numFrames: 0, frameRate: 30, positions: null, triangles: null,
@@ -135,11 +144,16 @@ function upAxisOfMesh(p, n) {
   return symmetric === 1 && best >= 0.3 ? 'z' : 'y';
 }
 
-function boxOf(positions) {
-  const box = new THREE.Box3();
-  const v = new THREE.Vector3();
-  for (let i = 0; i < positions.length; i += 3) box.expandByPoint(v.set(positions[i], positions[i + 1], positions[i + 2]));
-  return box;
+function boxOf(p) {
+  const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+  for (let i = 0; i < p.length; i += 3) {
+    for (let a = 0; a < 3; ++a) {
+      const x = p[i + a];
+      if (x < lo[a]) lo[a] = x;
+      if (x > hi[a]) hi[a] = x;
+    }
+  }
+  return new THREE.Box3(new THREE.Vector3(...lo), new THREE.Vector3(...hi));
 }
 
 // Builds the mesh from the first reconstruction and frames the camera on the whole animation.
@@ -215,7 +229,10 @@ function tick(t) {
   }
   drawFrame();
   controls.update();
-  renderer.render(scene, camera);
+  // Until there is a mesh, one picture of the background does (SwiftShader's frames cost
+  // the CPU the decoder needs).
+  if (mesh || !anim.backgroundShown) renderer.render(scene, camera);
+  anim.backgroundShown = true;
   requestAnimationFrame(tick);
 }
 requestAnimationFrame(tick);
@@ -234,7 +251,7 @@ function updatePanel(stream) {
   const kg = dec.kgReported(received - 1);
   $('s-kg').textContent = kg >= 0 ? `${kg.toFixed(3)} %${stream.skipping() ? ' (lower bound)' : ''}` : '-';
   $('s-chunks').textContent = `${received} of ${dec.chunkCount}`;
-  const bw = stream.busySeconds > 0 ? stream.wireBytes * 8 / stream.busySeconds / 1e6 : 0;
+  const bw = stream.busySeconds > 0 ? stream.busyBytes * 8 / stream.busySeconds / 1e6 : 0;
   $('s-bw').textContent = `${bw.toFixed(2)} Mbit/s${stream.capBitsPerS > 0 ? ` (cap ${(stream.capBitsPerS / 1e6).toFixed(2)})` : ''}`;
   const last = state.log[state.log.length - 1];
   if (last && last.kgTrue !== null) {
@@ -276,9 +293,9 @@ function onPayload(c) {
   state.log.push({ chunk: c, bytes: stream.bytes, wireBytes: stream.wireBytes, kgReported: stream.dec.kgReported(c),
                    kgTrue, ms: performance.now(), k1: stream.k1, k2: stream.k2 });
   if (c === 0) {
-    state.firstFrameMs = performance.now();
     drawFrame();
     renderer.render(scene, camera);
+    state.firstFrameMs = performance.now();
     setPhase('base shown');
   } else {
     setPhase('refining', `refining: chunk ${c} of ${stream.dec.chunkCount - 1}`);
@@ -302,16 +319,10 @@ function onEnd(reason) {
   }
 }
 
-function settings() {
-  return {
-    k1: Math.max(1, Number($('c-k1').value) || 1),
-    k2: Math.max(1, Number($('c-k2').value) || 1),
-    targetKg: Math.max(0, Number($('c-target').value) || 0),
-    capBitsPerS: Math.max(0, Number($('c-cap').value) || 0) * 1e6,
-  };
-}
+function settings() { return sessionOptions((name) => $(`c-${name}`).value); }
 
-async function start() {
+// booted: boot.js's stream, opened (or opening) before this script ran; null starts anew.
+async function start(booted = null) {
   const src = params.get('src');
   if (!src) { showError('no stream given: open this page with ?src=URL of a .mocast file'); return; }
   // The previous stream's decoder is freed once its loop has returned (at once if it had).
@@ -321,15 +332,15 @@ async function start() {
   }
   anim.session = null;
   anim.colors = null;
-  const mine = new RangeStream(mod, new URL(src, location.href).href, settings());
+  const mine = booted ? booted.stream : new RangeStream(mod, new URL(src, location.href).href, settings());
   stream = mine;
   state.startMs = performance.now();
   state.log = [];  // per run of the stream: a restart (new k1/k2) starts a new log
   setPhase('loading', 'fetching the base packet');
   try {
-    await mine.openBase((t) => { state.baseInMs = t; });
+    await (booted ? booted.opened : mine.openBase());
     if (stream !== mine) return;
-    state.openMs = performance.now();
+    for (const k of ['baseRequestMs', 'baseResponseMs', 'baseInMs', 'openMs']) state[k] = mine[k];
     onPayload(0);
     await mine.refine((c) => { if (stream === mine) onPayload(c); }, (r) => { if (stream === mine) onEnd(r); });
   } catch (e) {
@@ -383,6 +394,8 @@ async function exportGlb() {
   const times = new Float32Array(f), values = new Float32Array(f * f);
   for (let k = 0; k < f; ++k) { times[k] = k / anim.frameRate; values[k * f + k] = 1; }
   const clip = new THREE.AnimationClip('mocast', -1, [new THREE.NumberKeyframeTrack('.morphTargetInfluences', times, values)]);
+  // Loaded when first used: the page's first frame does not wait for it.
+  const { GLTFExporter } = await import('three/addons/exporters/GLTFExporter.js');
   return new GLTFExporter().parseAsync(exported, { binary: true, animations: [clip] });
 }
 
@@ -405,6 +418,11 @@ const captures = {};
 window.mocastViewer = {
   state,
   exportGlb,
+  // A GLB (ArrayBuffer) through three.js's GLTFLoader, the page's own three.js: the glTF.
+  async parseGlb(buffer) {
+    const { GLTFLoader } = await import('three/addons/loaders/GLTFLoader.js');
+    return new GLTFLoader().parseAsync(buffer, '');
+  },
   get frames() { return anim.numFrames; },
   setFrame(f) { anim.paused = true; anim.frame = f; drawFrame(); renderer.render(scene, camera); },
   // Replaces the shown positions (e.g. a native decode, for a reference picture).
@@ -452,9 +470,11 @@ window.mocastViewer = {
 
 wirePanel();
 (async () => {
+  let booted;
   try {
-    mod = await loadModule();
-    state.moduleMs = performance.now();
+    booted = await window.mocastBoot;
+    mod = booted.mod;
+    state.moduleMs = booted.moduleMs;
   } catch (e) {
     showError(`cannot load the WebAssembly decoder: ${e.message || e}`);
     return;
@@ -465,5 +485,5 @@ wirePanel();
     showError(e.message);
     return;
   }
-  start();
+  start(booted.stream ? booted : null);
 })();

@@ -35,7 +35,7 @@ function skip(why) {
   process.exit(77);
 }
 if (!fs.existsSync(chromiumPath)) skip(`${chromiumPath} not found (scripts/setup.sh installs chromium)`);
-if (!fs.existsSync(path.join(site, 'mocast_decoder.wasm'))) skip(`${site}/mocast_decoder.wasm not built`);
+if (!fs.existsSync(path.join(site, 'manifest.json'))) skip(`${site} not built (the mocast_web_site target)`);
 if (!fs.existsSync(mocast)) skip(`${mocast} not built`);
 let playwright;
 try {
@@ -170,10 +170,9 @@ try {
 
   // GLB: the page's export and the CLI's, through three.js's GLTFLoader, against the positions.
   const glb = await page.evaluate(async () => {
-    const { GLTFLoader } = await import('three/addons/loaders/GLTFLoader.js');
     const v = window.mocastViewer;
     const load = async (buffer, frames) => {
-      const gltf = await new GLTFLoader().parseAsync(buffer, '');
+      const gltf = await v.parseGlb(buffer);
       let mesh = null;
       gltf.scene.traverse((o) => { if (o.isMesh && !mesh) mesh = o; });
       const targets = mesh.geometry.morphAttributes.position || [];
@@ -233,6 +232,27 @@ try {
   check(seconds >= minSeconds, 'the 1 Mbit/s cap paces the transfer',
         `${last.wireBytes} bytes on the wire in ${seconds.toFixed(2)} s (at least ${minSeconds.toFixed(2)} s)`);
   check(last.bytes < info.bytes, 'k1/k2 receives fewer bytes than the file', `${last.bytes} of ${info.bytes} bytes`);
+
+  // The stream does not wait for the decoder: with the .wasm held back 1.5 s, the base
+  // packet's range was requested (by index.html's first script) and in before it had loaded.
+  await page.route('**/*.wasm', async (route) => { await new Promise((r) => setTimeout(r, 1500)); await route.continue(); });
+  await page.goto(`${base}index.html?src=sample.mocast&target=1000`);
+  phase = await waitPhase(['stopped', 'error']);
+  const early = await page.evaluate(() => window.mocastViewer.state);
+  check(phase === 'stopped' && early.baseResponseMs < early.moduleMs && early.moduleMs > 1500,
+        'the base packet is fetched while the decoder loads',
+        `requested at ${early.baseRequestMs?.toFixed(0)} ms, arriving at ${early.baseResponseMs?.toFixed(0)} ms, decoder loaded at ${early.moduleMs?.toFixed(0)} ms`);
+  await page.unroute('**/*.wasm');
+
+  // nginx sends the site's hashed files for keeps and gzipped, index.html for revalidation.
+  const manifest = JSON.parse(fs.readFileSync(path.join(site, 'manifest.json'), 'utf8'));
+  for (const name of [manifest.decoder.wasm, manifest.decoder.js, 'index.html']) {
+    const r = await fetch(`${base}${name}`, { headers: { 'Accept-Encoding': 'gzip' } });
+    const cache = r.headers.get('cache-control') || '', enc = r.headers.get('content-encoding') || '';
+    await r.arrayBuffer();
+    check(r.ok && enc === 'gzip' && (name === 'index.html' ? cache === 'no-cache' : /immutable/.test(cache)),
+          `${name}: served gzipped, Cache-Control as named`, `${r.status}, ${enc || 'no encoding'}, ${cache || 'no Cache-Control'}`);
+  }
 
   // Errors are shown on the page.
   for (const [src, expect] of [['missing.mocast', /404/], ['notmocast.mocast', /not a mocast stream/],
