@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <limits>
 #include <optional>
 
 #include "codec/connectivity.h"
@@ -31,7 +32,10 @@ namespace {
 struct GroupSignal {
   Eigen::MatrixXd spectrum;
   double energy = 0;                    // ||spectrum||^2
-  PrincipalTrajectories modes;
+  // Computed by quantise() down to the floor its step needs (kModeFloor), again with a lower
+  // floor when a finer step needs more: each group by the one thread quantising it.
+  mutable PrincipalTrajectories modes;
+  mutable bool has_modes = false;
   std::vector<uint32_t> segment_rows;   // first row of each of the group's segments
 };
 
@@ -158,7 +162,6 @@ void transform(const Prepared& p, const EncodeOptions& options, Transformed& t, 
         row += uint32_t(x.rows());
       }
       signal.energy = signal.spectrum.squaredNorm();
-      signal.modes = principal_trajectories(signal.spectrum, kMaxModes);
     }
   });
 }
@@ -311,6 +314,12 @@ Quantised quantise(const Transformed& t, double step) {
   std::vector<QuantisedGroup> groups(t.groups.size());
   t.pool->parallel_for(groups.size(), 1, [&](size_t begin, size_t end, int) {
     for (size_t g = begin; g < end; ++g) {
+      const GroupSignal& signal = t.groups[g];
+      if (!signal.has_modes || signal.modes.covered > kModeFloor * step) {
+        // Half the floor this step needs: the step search's next tries are rarely finer than that.
+        signal.modes = principal_trajectories(signal.spectrum, kMaxModes, 1e-7, 0.5 * kModeFloor * step);
+        signal.has_modes = true;
+      }
       groups[g] = quantise_group(t.groups[g], t.rank_weights[t.layout.groups[g].cluster], step);
     }
   });
@@ -584,20 +593,42 @@ Coded code_at(const Animation& anim, const Transformed& t, const EncodeOptions& 
 // step depends little on the segmentation (another S needs a step within 3 % on cow; another K
 // up to 25 % off) and the search starts from a narrow bracket around it, widened until it
 // holds the answer, instead of the whole range. Both searches stop at the
-// same bracket ratio, so the steps they find differ by at most that ratio from the exact one.
+// same bracket ratio (0.3 % for a KG target: each 1 % of step closer to the target saves about
+// 0.4 % of the stream, and a try near the answer costs one quantisation), so the steps they
+// find differ by at most that ratio from the exact one.
 double choose_step(const Transformed& t, const EncodeOptions& options, double diagonal, const Animation& anim,
                    double near_step = 0) {
   if (options.step > 0) return options.step;
   if (options.target_kg <= 0 && options.target_bpvf <= 0) return options.step_fraction * diagonal;
   const double budget_bits = options.target_bpvf * double(anim.num_vertices) * anim.num_frames;
   // True when the step is fine enough for the target: within the KG error, or over the budget
-  // (then the answer is coarser).
+  // (then the answer is coarser). Both hold for every step below a threshold and for none
+  // above it, so the steps tried so far bound it: a step at or below one found fine is fine,
+  // at or above one found too coarse is not, without quantising again. The searches below are
+  // the same bisections as without that memory and find the same step; it only lets a first
+  // bracket (below) spare them the tries far from the answer, which are the expensive ones
+  // (a fine step keeps hundreds of modes of every group).
+  double known_fine = 0, known_coarse = std::numeric_limits<double>::infinity();
   auto fine_enough = [&](double step) {
-    if (options.target_kg > 0) return quantise(t, step).kg_error <= options.target_kg;
-    return double(code_at(anim, t, options, step).bits()) > budget_bits;
+    if (step <= known_fine) return true;
+    if (step >= known_coarse) return false;
+    const bool fine = options.target_kg > 0 ? quantise(t, step).kg_error <= options.target_kg
+                                            : double(code_at(anim, t, options, step).bits()) > budget_bits;
+    (fine ? known_fine : known_coarse) = step;
+    return fine;
   };
   const double floor_step = diagonal * 1e-7, ceiling_step = diagonal * 0.5;
   double lo = floor_step, hi = ceiling_step;
+  if (near_step == 0) {
+    // First bracket, within a factor of 2, from the default step (about the error of KG 0.5 %
+    // on the bench sequences), coarse steps first: they keep the fewest modes.
+    double probe = std::clamp(options.step_fraction * diagonal * 4, floor_step, ceiling_step);
+    if (fine_enough(probe)) {
+      while (probe < ceiling_step && fine_enough(probe)) probe = std::min(ceiling_step, probe * 2);
+    } else {
+      while (probe > floor_step && !fine_enough(probe)) probe = std::max(floor_step, probe / 2);
+    }
+  }
   if (near_step > 0) {
     constexpr double kBracket = 1.03;
     lo = std::max(floor_step, near_step / kBracket);
@@ -612,7 +643,7 @@ double choose_step(const Transformed& t, const EncodeOptions& options, double di
     }
   }
   if (options.target_kg > 0) {
-    for (int i = 0; i < 40 && hi / lo > 1.01; ++i) {
+    for (int i = 0; i < 40 && hi / lo > 1.003; ++i) {
       const double mid = std::sqrt(lo * hi);
       (fine_enough(mid) ? lo : hi) = mid;
     }
@@ -668,7 +699,7 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
     EncodeReport report;  // stage times
   };
   // Equal quality. With a target KG every candidate's step meets it (the bisections stop
-  // within 1 % in step), so the smaller file wins; with a target rate every candidate is
+  // within 0.3 % in step), so the smaller file wins; with a target rate every candidate is
   // within the budget, so the lower KG wins. With a given or the default step all candidates
   // are quantised with that one step; the GFT is orthonormal, so their errors are then nearly
   // equal, and the smaller file wins. A

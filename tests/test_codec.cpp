@@ -11,6 +11,7 @@
 #include "codec/format_version.h"
 #include "codec/gft.h"
 #include "codec/mesh_graph.h"
+#include "codec/trajectory_basis.h"
 #include "common/bytes.h"
 #include "common/io.h"
 #include "common/metrics.h"
@@ -482,6 +483,36 @@ TEST_CASE("the KG a frame-skipping session reports is within 2 % of its decoded 
       INFO("k1 " << skip.k1 << " k2 " << skip.k2 << " chunk " << c << ": table " << (*table)[c] << ", decoded "
                  << truth);
       CHECK((*table)[c] == Approx(truth).epsilon(0.02));
+    }
+  }
+}
+
+TEST_CASE("a partial trajectory eigensolve gives the dense solve's modes above its floor", "[codec][trajectory]") {
+  // Singular values 100 * 0.9^j (distinct), random orthonormal factors: n < 3F and n > 3F, so
+  // both Gram matrices are tried.
+  for (const auto& [n, m] : {std::pair<int, int>{300, 600}, std::pair<int, int>{640, 300}}) {
+    std::srand(7);
+    const Eigen::Index r = std::min(n, m);
+    const Eigen::MatrixXd u = Eigen::HouseholderQR<Eigen::MatrixXd>(Eigen::MatrixXd::Random(n, r)).householderQ() *
+                              Eigen::MatrixXd::Identity(n, r);
+    const Eigen::MatrixXd w = Eigen::HouseholderQR<Eigen::MatrixXd>(Eigen::MatrixXd::Random(m, r)).householderQ() *
+                              Eigen::MatrixXd::Identity(m, r);
+    Eigen::VectorXd s(r);
+    for (Eigen::Index j = 0; j < r; ++j) s(j) = 100 * std::pow(0.9, double(j));
+    const Eigen::MatrixXd g = u * s.asDiagonal() * w.transpose();
+    const PrincipalTrajectories dense = principal_trajectories(g, 4096);
+    const double floor = 0.5;  // about 50 modes
+    const PrincipalTrajectories partial = principal_trajectories(g, 4096, 1e-7, floor);
+    INFO("n " << n << " 3F " << m << ": dense " << dense.sigma.size() << " modes, partial " << partial.sigma.size());
+    REQUIRE(dense.covered == 0);
+    REQUIRE(partial.covered > 0);
+    REQUIRE(partial.covered < floor);
+    REQUIRE(partial.sigma.size() < dense.sigma.size());
+    // Below the floor the dense solve itself is accurate only to eps * sigma_max^2 / sigma^2.
+    for (Eigen::Index j = 0; j < partial.sigma.size() && partial.sigma(j) >= floor; ++j) {
+      REQUIRE(partial.sigma(j) == Approx(dense.sigma(j)).epsilon(1e-9));
+      REQUIRE(partial.directions.col(j).sum() >= 0);
+      REQUIRE((partial.directions.col(j) - dense.directions.col(j)).cwiseAbs().maxCoeff() < 1e-6);
     }
   }
 }
