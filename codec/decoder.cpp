@@ -116,7 +116,7 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
       return make_error(ErrorCode::kCorrupt, "META announces a vertex order but the base has no VORD");
     }
     MOCAST_ASSIGN_OR_RETURN(s->new_to_old, read_vertex_order(section_data(data, *order), size_t(order->length),
-                                                             h.num_vertices));
+                                                             s->coded_triangles, h.num_vertices));
   }
   s->output_triangles = s->coded_triangles;
   if (!s->new_to_old.empty()) {
@@ -278,6 +278,7 @@ const ContainerIndex& ProgressiveDecoder::index() const { return state_->index; 
 const std::vector<RdEntry>& ProgressiveDecoder::rd_table() const { return state_->rd_table; }
 const DecoderTimes& ProgressiveDecoder::times() const { return state_->times; }
 const std::vector<uint32_t>& ProgressiveDecoder::triangles() const { return state_->output_triangles; }
+const std::vector<uint32_t>& ProgressiveDecoder::vertex_order() const { return state_->new_to_old; }
 
 template <class Take>
 Eigen::MatrixXf ProgressiveDecoder::State::synthesise_directions(uint32_t g, Take take) const {

@@ -84,6 +84,8 @@ class ProgressiveDecoder {
 
   // Triangles in the output vertex numbering (original order when restored).
   const std::vector<uint32_t>& triangles() const;
+  // The VORD permutation, coded index -> output index; empty when the order is not restored.
+  const std::vector<uint32_t>& vertex_order() const;
   // The current reconstruction: name, frame rate, triangles and positions of every frame.
   // Only segments that changed since the last call are recomputed.
   void reconstruct(Animation& out);

@@ -46,7 +46,7 @@ struct Transformed {
   // compared (the step search does not read it), then moved into the winner.
   Animation coded;
   std::vector<uint8_t> connectivity;
-  std::vector<uint32_t> new_to_old;
+  std::vector<uint8_t> vertex_order;  // the VORD section (empty when not stored)
   AnalysisResult analysis;                  // without the motion features (shared as well)
   LayoutMaps maps;                          // without mode scales
   StreamLayout layout;                      // clusters, segments and groups; no modes yet
@@ -63,6 +63,7 @@ struct Prepared {
   Animation coded;
   std::vector<uint8_t> connectivity;
   std::vector<uint32_t> new_to_old;
+  std::vector<uint8_t> vertex_order;
   VertexAdjacency adjacency;
   double signal_energy = 0;
   AnalysisResult analysis;
@@ -89,6 +90,7 @@ Status prepare(const Animation& anim, const EncodeOptions& options, Prepared& p)
     for (uint32_t v = 0; v < n_all; ++v) std::copy(src + size_t(p.new_to_old[v]) * 3, src + size_t(p.new_to_old[v]) * 3 + 3, dst + size_t(v) * 3);
   }
   p.adjacency = build_vertex_adjacency(n_all, p.coded.triangles);
+  if (options.store_vertex_order) p.vertex_order = write_vertex_order(p.new_to_old, p.coded.triangles);
   // ||B - E(B)||^2, the KG error's denominator.
   for (uint32_t f = 0; f < anim.num_frames; ++f) {
     double centroid[3] = {0, 0, 0};
@@ -107,7 +109,7 @@ Status prepare(const Animation& anim, const EncodeOptions& options, Prepared& p)
 // The candidate of p.analysis as segmented now: stream layout, GFT bases, coefficients.
 void transform(const Prepared& p, const EncodeOptions& options, Transformed& t, EncodeReport& report) {
   t.connectivity = p.connectivity;
-  t.new_to_old = p.new_to_old;
+  t.vertex_order = p.vertex_order;
   t.signal_energy = p.signal_energy;
   t.pool = p.pool.get();
   t.analysis.cluster_of_frame = p.analysis.cluster_of_frame;
@@ -522,7 +524,7 @@ Assembled assemble(const Animation& anim, const EncodeOptions& options, const Tr
   sections.emplace_back(kSectionMeta, write_meta(header));
   sections.emplace_back(kSectionConnectivity, t.connectivity);
   sections.emplace_back(kSectionMaps, write_maps(maps));
-  if (options.store_vertex_order) sections.emplace_back(kSectionVertexOrder, write_vertex_order(t.new_to_old));
+  if (options.store_vertex_order) sections.emplace_back(kSectionVertexOrder, t.vertex_order);
   std::vector<RdEntry> table = rd;
   table.resize(chunks.size());
   sections.emplace_back(kSectionRdTable, write_rd_table(table));

@@ -1,7 +1,8 @@
 // Connectivity coder: lossless round trips on awkward synthetic meshes (several components,
 // bowtie vertex, non-manifold edge, holes, duplicates, degenerate triangles, unreferenced
 // vertices) and on the shared real meshes, with their rates; truncated and garbage streams must
-// fail cleanly.
+// fail cleanly. The VORD coder (the input vertex order, coded against the decoded mesh) is
+// tested here too: on the same meshes, with every kind of permutation and on garbage bytes.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "codec/connectivity.h"
+#include "codec/vertex_order.h"
 #include "common/io.h"
 
 using namespace mocast;
@@ -246,4 +248,117 @@ TEST_CASE("connectivity: MD2 meshes (non-manifold, several parts) round trip und
   // A missing or unreadable file fails the test: these are part of the shared data.
   check_shared("faerie.md2", std::string(MOCAST_DATA_DIR) + "/md2/faerie.md2", 3.0);
   check_shared("sydney.md2", std::string(MOCAST_DATA_DIR) + "/md2/sydney.md2", 3.0);
+}
+
+namespace {
+
+// The coded triangles and traversal order of a mesh, as the encoder's VORD sees them.
+struct CodedMesh {
+  std::vector<uint32_t> triangles;  // coded numbering (what CONN decodes to)
+  std::vector<uint32_t> new_to_old;
+};
+
+CodedMesh coded_mesh(const Mesh& m) {
+  const ConnectivityEncoding enc = encode_connectivity(m.triangles, m.vertices);
+  auto decoded = decode_connectivity(enc.bytes.data(), enc.bytes.size(), m.vertices, uint32_t(m.triangles.size() / 3));
+  REQUIRE(decoded.ok());
+  return {decoded->triangles, enc.new_to_old};
+}
+
+size_t vertex_order_round_trip(const std::vector<uint32_t>& new_to_old, const std::vector<uint32_t>& triangles) {
+  const std::vector<uint8_t> bytes = write_vertex_order(new_to_old, triangles);
+  auto back = read_vertex_order(bytes.data(), bytes.size(), triangles, uint32_t(new_to_old.size()));
+  REQUIRE(back.ok());
+  REQUIRE(*back == new_to_old);
+  return bytes.size();
+}
+
+bool is_permutation_of_n(const std::vector<uint32_t>& order) {
+  std::vector<uint32_t> sorted = order;
+  std::sort(sorted.begin(), sorted.end());
+  for (size_t i = 0; i < sorted.size(); ++i) {
+    if (sorted[i] != i) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("vertex order: the shared meshes' input orders round trip in 21 kB together", "[connectivity][data]") {
+  // README's VORD figure: delta + zstd (format 3.0) took 30,589 bytes for these 13 meshes.
+  const std::string obj = MOCAST_TEST_DATA_DIR, data = MOCAST_DATA_DIR;
+  const std::vector<std::string> paths = {
+      obj + "/chickenCrossing/1.obj", obj + "/pcow/1.obj", obj + "/pdance/1.obj", obj + "/samba/mesh_0000.obj",
+      obj + "/horse-gallop/0001.obj", data + "/gltf-morph/Flamingo.glb", data + "/gltf-morph/Horse.glb",
+      data + "/gltf-morph/Parrot.glb", data + "/md2/faerie.md2", data + "/md2/sydney.md2",
+      data + "/md3/sergei_head.md3", data + "/md3/sergei_lower.md3", data + "/md3/sergei_upper.md3"};
+  size_t total = 0;
+  for (const std::string& path : paths) {
+    const Mesh m = shared_mesh(path);
+    const CodedMesh coded = coded_mesh(m);
+    const size_t bytes = vertex_order_round_trip(coded.new_to_old, coded.triangles);
+    std::printf("vertex order %-50s %6u vertices: %6zu bytes, %.2f bits/vertex\n", path.c_str(), m.vertices, bytes,
+                8.0 * double(bytes) / m.vertices);
+    CHECK(8.0 * double(bytes) / m.vertices <= 7.5);  // a random order would take log2(N!)/N, 8-12 bits
+    total += bytes;
+  }
+  CHECK(total <= 21000);
+}
+
+TEST_CASE("vertex order: any permutation round trips", "[connectivity]") {
+  const Mesh m = shared_mesh(std::string(MOCAST_TEST_DATA_DIR) + "/pcow/1.obj");
+  const CodedMesh coded = coded_mesh(m);
+  const uint32_t n = m.vertices;
+  std::vector<uint32_t> order(n);
+  SECTION("identity") {
+    for (uint32_t i = 0; i < n; ++i) order[i] = i;
+    CHECK(vertex_order_round_trip(order, coded.triangles) < 64);  // every vertex hits prev + 1
+  }
+  SECTION("reversed") {
+    for (uint32_t i = 0; i < n; ++i) order[i] = n - 1 - i;
+    vertex_order_round_trip(order, coded.triangles);
+  }
+  SECTION("random") {
+    for (uint32_t i = 0; i < n; ++i) order[i] = i;
+    std::shuffle(order.begin(), order.end(), std::mt19937(7));
+    vertex_order_round_trip(order, coded.triangles);
+  }
+  SECTION("no triangles") {
+    for (uint32_t i = 0; i < n; ++i) order[i] = (i * 7919u) % n;
+    vertex_order_round_trip(order, {});
+  }
+  SECTION("one vertex and none") {
+    vertex_order_round_trip({0}, {});
+    vertex_order_round_trip({}, {});
+  }
+}
+
+TEST_CASE("vertex order: truncated and garbage sections fail cleanly or give a permutation", "[connectivity]") {
+  const Mesh m = shared_mesh(std::string(MOCAST_TEST_DATA_DIR) + "/pcow/1.obj");
+  const CodedMesh coded = coded_mesh(m);
+  const std::vector<uint8_t> bytes = write_vertex_order(coded.new_to_old, coded.triangles);
+  for (size_t cut : {size_t(0), size_t(1), bytes.size() / 2, bytes.size() - 1}) {
+    // The coder's flush may leave the last byte or two undetermining: then the result is exact.
+    auto r = read_vertex_order(bytes.data(), cut, coded.triangles, m.vertices);
+    INFO("cut at " << cut);
+    if (cut + 2 < bytes.size()) REQUIRE(!r.ok());
+    if (r.ok()) {
+      CHECK(*r == coded.new_to_old);
+    } else {
+      CHECK(r.status().code() == ErrorCode::kCorrupt);
+    }
+  }
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<uint8_t> garbage = bytes;
+    for (int k = 0; k < 1 + trial % 8; ++k) garbage[rng() % garbage.size()] = uint8_t(rng());
+    if (trial % 3 == 0) garbage.resize(rng() % (garbage.size() + 1));
+    auto r = read_vertex_order(garbage.data(), garbage.size(), coded.triangles, m.vertices);
+    if (r.ok()) {
+      REQUIRE(r->size() == m.vertices);
+      REQUIRE(is_permutation_of_n(*r));
+    } else {
+      CHECK(r.status().code() == ErrorCode::kCorrupt);
+    }
+  }
 }

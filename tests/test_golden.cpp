@@ -73,7 +73,7 @@ void check_against_rd_table(const std::vector<uint8_t>& file, const Animation& o
     worst = std::max(worst, double(std::fabs(original.positions[i] - decoded.positions[i])));
   }
   INFO("largest coordinate error " << worst / diagonal << " of the diagonal");
-  REQUIRE(worst <= 0.002 * diagonal);  // 0.0006 of the diagonal for 3.0's file
+  REQUIRE(worst <= 0.002 * diagonal);  // 0.0006 of the diagonal for 3.0 and 4.0
 }
 
 }  // namespace
@@ -131,7 +131,7 @@ TEST_CASE("golden files of older majors are refused with a version error", "[cod
     REQUIRE(decoded.status().code() == ErrorCode::kVersion);
     REQUIRE(decoded.status().message().find("format version") != std::string::npos);
   }
-  REQUIRE(older >= 1);  // 2.0's file stays to keep this tested
+  REQUIRE(older >= 1);  // 2.0 and 3.0 files stay to keep this tested
 }
 
 TEST_CASE("the golden file of this version carries every format feature", "[codec][golden]") {

@@ -20,7 +20,6 @@
 #include "codec/decoder.h"
 #include "codec/stream_description.h"
 #include "codec/stream_policy.h"
-#include "codec/vertex_order.h"
 #include "common/animation.h"
 #include "common/metrics.h"
 #include "common/status.h"
@@ -128,16 +127,7 @@ EMSCRIPTEN_KEEPALIVE int mc_open(Session* s, const uint8_t* data, int size, int 
   options.skip = s->skip;
   s->decoder = ProgressiveDecoder();
   if (Status st = s->decoder.open(data, size_t(size), options); !st.ok()) return fail(s, st);
-  s->new_to_old.clear();
-  if (s->description.header.has_vertex_order) {
-    const SectionEntry* order = s->description.index.find(kSectionVertexOrder);
-    if (order) {
-      StatusOr<std::vector<uint32_t>> v =
-          read_vertex_order(data + order->offset, size_t(order->length), s->description.header.num_vertices);
-      if (!v.ok()) return fail(s, v.status());
-      s->new_to_old = std::move(v).value();
-    }
-  }
+  s->new_to_old = s->decoder.vertex_order();
   s->run = StreamRun(uint32_t(s->index.chunk_sections.size()), s->run.limits());
   std::vector<float> kg;
   for (const RdEntry& r : s->description.rd_table) kg.push_back(r.kg_error);
