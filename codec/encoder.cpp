@@ -36,6 +36,7 @@ struct GroupSignal {
   // floor when a finer step needs more: each group by the one thread quantising it.
   mutable PrincipalTrajectories modes;
   mutable bool has_modes = false;
+  mutable Eigen::MatrixXd gram;  // kept for those recomputations
   std::vector<uint32_t> segment_rows;   // first row of each of the group's segments
 };
 
@@ -319,7 +320,7 @@ Quantised quantise(const Transformed& t, double step) {
       const GroupSignal& signal = t.groups[g];
       if (!signal.has_modes || signal.modes.covered > kModeFloor * step) {
         // Half the floor this step needs: the step search's next tries are rarely finer than that.
-        signal.modes = principal_trajectories(signal.spectrum, kMaxModes, 1e-7, 0.5 * kModeFloor * step);
+        signal.modes = principal_trajectories(signal.spectrum, kMaxModes, 1e-7, 0.5 * kModeFloor * step, &signal.gram);
         signal.has_modes = true;
       }
       groups[g] = quantise_group(t.groups[g], t.rank_weights[t.layout.groups[g].cluster], step);

@@ -48,12 +48,14 @@ bool top_eigenpairs(const Eigen::MatrixXd& gram, double floor, uint32_t max_mode
 }  // namespace
 
 PrincipalTrajectories principal_trajectories(const Eigen::MatrixXd& g, uint32_t max_modes, double rel_floor,
-                                             double sigma_floor) {
+                                             double sigma_floor, Eigen::MatrixXd* gram_cache) {
   PrincipalTrajectories out;
   const Eigen::Index n = g.rows(), m = g.cols();
   // The eigensolve is cubic in the Gram matrix's side: take the smaller one.
   const bool by_rows = n < m;
-  const Eigen::MatrixXd gram = by_rows ? Eigen::MatrixXd(g * g.transpose()) : Eigen::MatrixXd(g.transpose() * g);
+  Eigen::MatrixXd own;
+  Eigen::MatrixXd& gram = gram_cache ? *gram_cache : own;
+  if (gram.size() == 0) gram = by_rows ? Eigen::MatrixXd(g * g.transpose()) : Eigen::MatrixXd(g.transpose() * g);
   Eigen::VectorXd values;
   Eigen::MatrixXd vectors;
   bool complete = true;

@@ -24,7 +24,9 @@ struct PrincipalTrajectories {
 // or, with sigma_floor > 0, at least those at or above sigma_floor (and maybe some below).
 // Each direction's entries sum to a positive value (or zero), so the result does not depend on
 // which eigensolver produced it.
+// `gram` (optional) keeps the Gram matrix between calls on the same g: empty, it is filled in;
+// filled, it is used (a caller lowering the floor step by step computes it once).
 PrincipalTrajectories principal_trajectories(const Eigen::MatrixXd& g, uint32_t max_modes, double rel_floor = 1e-7,
-                                             double sigma_floor = 0);
+                                             double sigma_floor = 0, Eigen::MatrixXd* gram = nullptr);
 
 }  // namespace mocast

@@ -22,6 +22,10 @@ if(draco_FOUND AND LZMA_FOUND AND meshoptimizer_FOUND)
   target_link_libraries(bench_codec PRIVATE mocast_codec mocast_common draco::draco PkgConfig::ZSTD
                         PkgConfig::LZMA meshoptimizer::meshoptimizer nlohmann_json::nlohmann_json)
   target_compile_definitions(bench_codec PRIVATE MOCAST_TEST_DATA_DIR="${CMAKE_BINARY_DIR}/test-data")
+  # Encode / decode speed beside Draco's (issue 16).
+  add_executable(bench_speed bench_speed.cpp)
+  target_link_libraries(bench_speed PRIVATE mocast_codec mocast_common draco::draco)
+  target_compile_definitions(bench_speed PRIVATE MOCAST_TEST_DATA_DIR="${CMAKE_BINARY_DIR}/test-data")
 else()
-  message(STATUS "libdraco, liblzma or meshoptimizer not found: bench_codec is not built")
+  message(STATUS "libdraco, liblzma or meshoptimizer not found: bench_codec and bench_speed are not built")
 endif()
