@@ -13,6 +13,7 @@ import { RangeStream, Decoder, StreamError, sessionOptions } from './stream.js';
 
 const params = new URLSearchParams(location.search);
 const $ = (id) => document.getElementById(id);
+const sleepMs = (ms) => new Promise((r) => setTimeout(r, ms));
 
 const state = {
   phase: 'loading',
@@ -22,7 +23,7 @@ const state = {
   completeMs: null,
   // Page clock at: this script (and so three.js) loaded, decoder loaded, base packet's range
   // requested, its response arriving, its bytes taken by the decoder, decoder open on it.
-  viewerMs: performance.now(),
+  viewerMs: performance.now(),  // (before it waits for the base packet's request)
   moduleMs: null,
   baseRequestMs: null,
   baseResponseMs: null,
@@ -47,6 +48,11 @@ function showError(message) {
 // ---------------------------------------------------------------------------------------------
 // Scene
 // ---------------------------------------------------------------------------------------------
+
+// The renderer's set-up and shader compilation hold this thread for a while: the base packet's
+// request (index.html's first script, once the header is in) goes out first, unless the
+// header takes longer than 50 ms.
+if (globalThis.mocastPrefetch) await Promise.race([globalThis.mocastPrefetch.base, sleepMs(50)]);
 
 const canvas = $('view');
 const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
