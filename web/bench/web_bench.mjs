@@ -42,7 +42,9 @@ if (!fs.existsSync(objDir)) {
   run(['tar', '-xJf', path.join(repo, '..', 'shared', 'data', 'obj-sequences', `${sequence}.tar.xz`), '-C', path.join(build, 'test-data')]);
 }
 const stream = path.join(benchDir, `${sequence}.mocast`);
-if (!fs.existsSync(stream)) run([mocast, 'encode', objDir, '-o', stream]);
+// (An encode of an older format, which this build refuses, is made again.)
+const readable = () => spawnSync(mocast, ['info', stream], { encoding: 'utf8' }).status === 0;
+if (!fs.existsSync(stream) || !readable()) run([mocast, 'encode', objDir, '-o', stream, '--force']);
 const streamBytes = fs.statSync(stream).size;
 
 // Native: `mocast decode` (decode_file: all chunks, bases, reconstruction), best of the runs.
