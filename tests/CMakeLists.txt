@@ -43,7 +43,8 @@ endif()
 # the encoder side, so it fails to link if decoding ever needs it.
 add_executable(test_decoder_only decoder_only_test.cpp $<TARGET_OBJECTS:mocast_catch_main>)
 target_link_libraries(test_decoder_only PRIVATE mocast_decoder mocast_common Catch2::Catch2)
-target_compile_definitions(test_decoder_only PRIVATE MOCAST_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
+target_compile_definitions(test_decoder_only PRIVATE
+  MOCAST_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden" MOCAST_BINARY_DIR="${CMAKE_BINARY_DIR}")
 catch_discover_tests(test_decoder_only PROPERTIES TIMEOUT 120)
 
 # Streaming over HTTP from a real nginx (scripts/nginx_serve.sh), compared with the TCP

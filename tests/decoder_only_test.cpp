@@ -5,52 +5,26 @@
 // cut chunks for a frame-skipping session, decode every prefix to its recorded KG error.
 #include <catch2/catch.hpp>
 
-#include <filesystem>
-#include <fstream>
-
 #include "codec/chunk_filter.h"
 #include "codec/decoder.h"
 #include "codec/format_version.h"
 #include "common/metrics.h"
-#include "common/sample.h"
+#include "tests/fixtures.h"
 
 using namespace mocast;
 
-namespace {
-
-std::vector<uint8_t> golden_file() {
-  const auto path = std::filesystem::path(MOCAST_GOLDEN_DIR) / format_version_string() / "walker48.mocast";
-  std::ifstream in(path, std::ios::binary);
-  REQUIRE(in.good());
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-}  // namespace
-
 TEST_CASE("the decoder-only library decodes the golden file on its own", "[codec][decoder-only]") {
-  SampleOptions o;  // the golden file's sample (tests/test_golden.cpp)
-  o.walk_frames = 24;
-  o.idle_frames = 12;
-  o.walk_again_frames = 12;
-  o.gait_period = 12;
-  const Animation original = make_sample_animation(o);
-  const std::vector<uint8_t> file = golden_file();
+  const Animation& original = test::walker48();  // the golden file's sample
+  const std::vector<uint8_t> file = test::read_bytes(test::golden_path(format_version_string()));
 
   auto description = describe_stream(file.data(), file.size());
   REQUIRE(description.ok());
   ProgressiveDecoder decoder;
   REQUIRE(decoder.open(file.data(), file.size()).ok());
   REQUIRE(decoder.chunk_count() == description->rd_table.size());
-  Animation decoded;
-  for (uint32_t c = 0; c < decoder.chunk_count(); ++c) {
-    if (c > 0) {
-      const SectionEntry& e = decoder.index().sections[decoder.index().chunk_sections[c]];
-      REQUIRE(decoder.add_chunk(file.data() + e.offset, size_t(e.length)).ok());
-    }
-    decoder.reconstruct(decoded);
-    INFO("chunk " << c);
+  test::decode_chunk_by_chunk(decoder, file, [&](uint32_t c, const Animation& decoded) {
     REQUIRE(kg_error(original, decoded) == Approx(description->rd_table[c].kg_error).epsilon(1e-4));
-  }
+  });
 
   const FrameSkip skip{2, 4};
   auto filter = ChunkFilter::build(file, *description);

@@ -12,19 +12,13 @@
 #include "codec/encoder.h"
 #include "common/sample.h"
 #include "server/server.h"
+#include "tests/fixtures.h"
 
 namespace mocast::test {
 
 // A short sample (96 frames) so a whole stream runs in a fraction of a second.
 inline const Animation& stream_sample() {
-  static const Animation anim = [] {
-    SampleOptions o;
-    o.walk_frames = 48;
-    o.idle_frames = 24;
-    o.walk_again_frames = 24;
-    o.gait_period = 12;
-    return make_sample_animation(o);
-  }();
+  static const Animation anim = short_sample(48);
   return anim;
 }
 

@@ -16,23 +16,12 @@
 #include "common/io.h"
 #include "common/metrics.h"
 #include "common/sample.h"
+#include "tests/fixtures.h"
 
 using namespace mocast;
+using test::walker48;
 
 namespace {
-
-// A short sample (48 frames) so every test runs in well under a second.
-const Animation& small_sample() {
-  static const Animation anim = [] {
-    SampleOptions o;
-    o.walk_frames = 24;
-    o.idle_frames = 12;
-    o.walk_again_frames = 12;
-    o.gait_period = 12;
-    return make_sample_animation(o);
-  }();
-  return anim;
-}
 
 EncodeOptions small_options() {
   EncodeOptions o;
@@ -44,7 +33,7 @@ EncodeOptions small_options() {
 
 const std::vector<uint8_t>& small_file() {
   static const std::vector<uint8_t> file = [] {
-    auto encoded = encode_animation(small_sample(), small_options());
+    auto encoded = encode_animation(walker48(), small_options());
     REQUIRE(encoded.ok());
     return *encoded;
   }();
@@ -55,11 +44,11 @@ const std::vector<uint8_t>& small_file() {
 
 TEST_CASE("complete stream meets the quantisation error bound", "[codec]") {
   EncodeReport report;
-  auto encoded = encode_animation(small_sample(), small_options(), &report);
+  auto encoded = encode_animation(walker48(), small_options(), &report);
   REQUIRE(encoded.ok());
   auto decoded = decode_file(*encoded);
   REQUIRE(decoded.ok());
-  auto m = compare_animations(small_sample(), *decoded);
+  auto m = compare_animations(walker48(), *decoded);
   REQUIRE(m.ok());
   // Default step is 0.0005 of the diagonal: per coordinate the error is at most step / 2 plus
   // float rounding, so the max vertex error is bounded by sqrt(3) * step / 2 per coefficient
@@ -70,29 +59,22 @@ TEST_CASE("complete stream meets the quantisation error bound", "[codec]") {
   REQUIRE(report.kg_error == Approx(m->kg_error).epsilon(1e-3).margin(1e-4));
   REQUIRE(report.chunks >= 3);
   REQUIRE(report.bpvf > 0);
-  REQUIRE(decoded->triangles.size() == small_sample().triangles.size());
+  REQUIRE(decoded->triangles.size() == walker48().triangles.size());
 }
 
 TEST_CASE("every chunk lowers the error, and the table says by how much", "[codec]") {
   const auto& file = small_file();
   ProgressiveDecoder decoder;
   REQUIRE(decoder.open(file.data(), file.size()).ok());
-  const auto& index = decoder.index();
-  REQUIRE(decoder.rd_table().size() == index.chunk_sections.size());
+  REQUIRE(decoder.rd_table().size() == decoder.index().chunk_sections.size());
   double previous = 1e9;
-  Animation decoded;
-  for (uint32_t c = 0; c < decoder.chunk_count(); ++c) {
-    if (c > 0) {
-      const SectionEntry& e = index.sections[index.chunk_sections[c]];
-      REQUIRE(decoder.add_chunk(file.data() + e.offset, size_t(e.length)).ok());
-    }
-    decoder.reconstruct(decoded);
-    const double kg = kg_error(small_sample(), decoded);
-    INFO("chunk " << c << " KG " << kg);
+  test::decode_chunk_by_chunk(decoder, file, [&](uint32_t c, const Animation& decoded) {
+    const double kg = kg_error(walker48(), decoded);
+    INFO("KG " << kg);
     REQUIRE(kg <= previous + 1e-9);
     REQUIRE(double(decoder.rd_table()[c].kg_error) == Approx(kg).epsilon(1e-3).margin(1e-4));
     previous = kg;
-  }
+  });
   REQUIRE(decoder.stream_ended());
   // The base packet alone already gives a recognisable animation.
   REQUIRE(decoder.rd_table().front().kg_error < 60.0f);
@@ -100,13 +82,13 @@ TEST_CASE("every chunk lowers the error, and the table says by how much", "[code
 }
 
 TEST_CASE("encoding is deterministic", "[codec]") {
-  auto again = encode_animation(small_sample(), small_options());
+  auto again = encode_animation(walker48(), small_options());
   REQUIRE(again.ok());
   REQUIRE(*again == small_file());
 }
 
 TEST_CASE("the decoder's GFT basis is identical to the encoder's", "[codec][gft]") {
-  const Animation& anim = small_sample();
+  const Animation& anim = walker48();
   const VertexAdjacency adjacency = build_vertex_adjacency(anim.num_vertices, anim.triangles);
   std::vector<uint32_t> segment;
   for (uint32_t v = 0; v < 200; ++v) segment.push_back(v);
@@ -121,7 +103,7 @@ TEST_CASE("the decoder's GFT basis is identical to the encoder's", "[codec][gft]
 }
 
 TEST_CASE("shared bases built in the background equal the direct ones; an unfinished build stops", "[codec][gft]") {
-  const Animation& anim = small_sample();
+  const Animation& anim = walker48();
   const VertexAdjacency adjacency = build_vertex_adjacency(anim.num_vertices, anim.triangles);
   // Distinct and repeated vertex sets of several sizes.
   std::vector<std::vector<uint32_t>> sets(4);
@@ -213,7 +195,7 @@ TEST_CASE("a longer prefix is never worse", "[codec][truncation]") {
     limits.max_bytes = length;
     auto decoded = decode_file(file, limits);
     REQUIRE(decoded.ok());
-    const double kg = kg_error(small_sample(), *decoded);
+    const double kg = kg_error(walker48(), *decoded);
     REQUIRE(kg <= previous + 1e-9);
     previous = kg;
   }
@@ -273,8 +255,8 @@ TEST_CASE("frame skipping fills skipped frames from the same segment", "[codec][
   auto skipped = decode_file(file, skip);
   REQUIRE(full.ok());
   REQUIRE(skipped.ok());
-  const double kg_full = kg_error(small_sample(), *full);
-  const double kg_skip = kg_error(small_sample(), *skipped);
+  const double kg_full = kg_error(walker48(), *full);
+  const double kg_skip = kg_error(walker48(), *skipped);
   REQUIRE(kg_skip >= kg_full);
   REQUIRE(kg_skip < 100.0);  // filled frames are near their neighbours, not garbage
 }
@@ -283,18 +265,18 @@ TEST_CASE("a target rate is met from below, a target KG error from below", "[cod
   EncodeOptions o = small_options();
   o.target_bpvf = 0.8;
   EncodeReport report;
-  auto encoded = encode_animation(small_sample(), o, &report);
+  auto encoded = encode_animation(walker48(), o, &report);
   REQUIRE(encoded.ok());
   REQUIRE(report.bpvf <= 0.8);
   REQUIRE(report.bpvf > 0.6);  // and not far below: the bisection stops within 2 % in step
 
   EncodeOptions k = small_options();
   k.target_kg = 0.3;
-  auto by_quality = encode_animation(small_sample(), k, &report);
+  auto by_quality = encode_animation(walker48(), k, &report);
   REQUIRE(by_quality.ok());
   auto decoded = decode_file(*by_quality);
   REQUIRE(decoded.ok());
-  const double kg = kg_error(small_sample(), *decoded);
+  const double kg = kg_error(walker48(), *decoded);
   REQUIRE(kg <= 0.3 * 1.001);
   REQUIRE(kg > 0.2);
 }
@@ -409,7 +391,7 @@ TEST_CASE("automatic K and S code no worse than each candidate alone, determinis
   EncodeOptions o;  // K and S automatic
   o.target_kg = 0.5;
   EncodeReport report;
-  auto automatic = encode_animation(small_sample(), o, &report);
+  auto automatic = encode_animation(walker48(), o, &report);
   REQUIRE(automatic.ok());
   REQUIRE(report.candidates.size() >= 3);  // one cluster, the proposal, other S values
   const EncodeReport::Candidate& chosen = report.candidates[report.chosen_candidate];
@@ -423,7 +405,7 @@ TEST_CASE("automatic K and S code no worse than each candidate alone, determinis
     fixed.analysis.clusters = int(candidate.clusters);
     fixed.analysis.segments = int(candidate.kmeans_segments);
     EncodeReport alone;
-    REQUIRE(encode_animation(small_sample(), fixed, &alone).ok());
+    REQUIRE(encode_animation(walker48(), fixed, &alone).ok());
     REQUIRE(alone.candidates.size() == 1);
     CHECK(alone.segments == candidate.segments);
     // Alone, the step search starts from the whole range; in the automatic choice it starts
@@ -431,7 +413,7 @@ TEST_CASE("automatic K and S code no worse than each candidate alone, determinis
     // size by less than that.
     CHECK(double(report.bytes) <= 1.01 * double(alone.bytes));
   }
-  auto again = encode_animation(small_sample(), o);
+  auto again = encode_animation(walker48(), o);
   REQUIRE(again.ok());
   CHECK(*again == *automatic);
 }
@@ -451,7 +433,7 @@ TEST_CASE("the KG of a frame-skipping session is what it decodes to", "[codec][s
       limits.options.skip = skip;
       auto decoded = decode_file(file, limits);
       REQUIRE(decoded.ok());
-      const double truth = kg_error(small_sample(), *decoded);
+      const double truth = kg_error(walker48(), *decoded);
       INFO("k1 " << skip.k1 << " k2 " << skip.k2 << " chunk " << c << ": table " << (*table)[c] << ", decoded " << truth);
       REQUIRE((*table)[c] >= full_table[c].kg_error);
       REQUIRE((*table)[c] == Approx(truth).epsilon(0.05));

@@ -20,35 +20,17 @@
 #include "common/io.h"
 #include "common/metrics.h"
 #include "common/sample.h"
+#include "tests/fixtures.h"
 
 namespace fs = std::filesystem;
 using namespace mocast;
 
 namespace {
 
-std::string scratch(const std::string& name) {
-  const fs::path dir = fs::path(MOCAST_BINARY_DIR) / "test-tmp" / "export" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir.string();
-}
+std::string scratch(const std::string& name) { return test::scratch_folder("export", name); }
 
-std::vector<uint8_t> read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::vector<uint8_t>(std::istreambuf_iterator<char>(in), {});
-}
-
-const Animation& sample() {
-  static const Animation anim = [] {
-    SampleOptions o;
-    o.walk_frames = 24;
-    o.idle_frames = 12;
-    o.walk_again_frames = 12;
-    o.gait_period = 12;
-    return make_sample_animation(o);
-  }();
-  return anim;
-}
+using test::read_bytes;
+const Animation& sample() { return test::walker48(); }
 
 const std::vector<uint8_t>& sample_file() {
   static const std::vector<uint8_t> file = [] {

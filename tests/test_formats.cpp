@@ -15,6 +15,7 @@
 #include "common/formats/md3.h"
 #include "common/formats/obj_sequence.h"
 #include "common/io.h"
+#include "tests/fixtures.h"
 #include "tests/gltf_fixtures.h"
 
 namespace fs = std::filesystem;
@@ -26,17 +27,9 @@ const std::string kData = MOCAST_DATA_DIR;
 const std::string kObjData = MOCAST_TEST_DATA_DIR;
 
 // A fresh, empty scratch folder per test under the build tree.
-std::string scratch(const std::string& name) {
-  const fs::path dir = fs::path(MOCAST_BINARY_DIR) / "test-tmp" / "formats" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir.string();
-}
+std::string scratch(const std::string& name) { return test::scratch_folder("formats", name); }
 
-std::vector<uint8_t> read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::vector<uint8_t>(std::istreambuf_iterator<char>(in), {});
-}
+using test::read_bytes;
 
 void write_bytes(const std::string& path, const uint8_t* data, size_t size) {
   std::ofstream out(path, std::ios::binary);

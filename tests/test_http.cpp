@@ -45,15 +45,9 @@ using namespace mocast::test;
 
 namespace {
 
-std::vector<uint8_t> read_bytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 // The golden file of the format in use, and the streaming tests' sample encode.
 const std::vector<uint8_t>& golden_file() {
-  static const std::vector<uint8_t> file =
-      read_bytes(std::string(MOCAST_GOLDEN_DIR) + "/" + format_version_string() + "/walker48.mocast");
+  static const std::vector<uint8_t> file = read_bytes(golden_path(format_version_string()));
   return file;
 }
 
