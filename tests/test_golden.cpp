@@ -4,10 +4,11 @@
 // clusters, drastic, gentle and steady segments (so lanes of all three classes), a vertex
 // order (VORD), a base packet and several refinement chunks.
 //
-// The checks are on what a decoder promises, not on bytes: every chunk prefix decodes, and its
+// The checks are on what a decoder promises, not on bytes: every chunk prefix decodes, its
 // KG error against the regenerated sample matches the rate-distortion table the old encoder
-// wrote (which it measured with its own decoder), as does a frame-skipping session. A decoder
-// change that alters what an old file means fails here.
+// wrote (which it measured with its own decoder), and its positions are near the sample's
+// everywhere; a frame-skipping session decodes too. A decoder change that alters what an old
+// file means fails here.
 //
 // To add the file of a new format version: `test_golden "[.write-golden]"` writes
 // tests/golden/<current version>/walker48.mocast; commit it with the version bump.
@@ -22,48 +23,35 @@
 #include "codec/encoder.h"
 #include "codec/format_version.h"
 #include "common/metrics.h"
-#include "common/sample.h"
+#include "tests/fixtures.h"
 
 using namespace mocast;
 
 namespace {
 
-Animation golden_sample() {
-  SampleOptions o;
-  o.walk_frames = 24;
-  o.idle_frames = 12;
-  o.walk_again_frames = 12;
-  o.gait_period = 12;
-  return make_sample_animation(o);
-}
+const Animation& golden_sample() { return test::walker48(); }
+using test::golden_path;
+using test::read_bytes;
 
-std::filesystem::path golden_path(const std::string& version) {
-  return std::filesystem::path(MOCAST_GOLDEN_DIR) / version / "walker48.mocast";
-}
+// No vertex of any prefix's decode is further from its place than this many times the
+// prefix's RMS vertex error (which its KG fixes, and the KG is the table's): the error is spread
+// over the mesh, never a few vertices far off. A misplaced vertex, segment or frame that the
+// aggregate KG could absorb fails here. 4.0's file: 6.6 (base packet) to 12.9 (chunk 1).
+constexpr double kMaxToRmsError = 20;
 
-std::vector<uint8_t> read_bytes(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  REQUIRE(in.good());
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-// Decodes `file` chunk by chunk and checks each prefix against the RD table.
+// Decodes `file` chunk by chunk and checks each prefix against the RD table and the sample.
 void check_against_rd_table(const std::vector<uint8_t>& file, const Animation& original) {
   ProgressiveDecoder decoder;
   REQUIRE(decoder.open(file.data(), file.size()).ok());
   const auto& table = decoder.rd_table();
-  const ContainerIndex& index = decoder.index();
   REQUIRE(decoder.chunk_count() >= 3);
-  Animation decoded;
-  for (uint32_t c = 0; c < decoder.chunk_count(); ++c) {
-    if (c > 0) {
-      const SectionEntry& e = index.sections[index.chunk_sections[c]];
-      REQUIRE(decoder.add_chunk(file.data() + e.offset, size_t(e.length)).ok());
-    }
-    decoder.reconstruct(decoded);
-    INFO("chunk " << c);
-    REQUIRE(kg_error(original, decoded) == Approx(table[c].kg_error).epsilon(1e-4));
-  }
+  const Animation decoded = test::decode_chunk_by_chunk(decoder, file, [&](uint32_t c, const Animation& prefix) {
+    REQUIRE(kg_error(original, prefix) == Approx(table[c].kg_error).epsilon(1e-4));
+    auto error = compare_animations(original, prefix);
+    REQUIRE(error.ok());
+    INFO("largest vertex error " << error->max_error << ", RMS " << error->rms_error << " of the diagonal");
+    REQUIRE(error->max_error <= kMaxToRmsError * error->rms_error);
+  });
   // The positions themselves, not only their error: every vertex of every frame of the full
   // decode within a bound of the original (the RMS is the KG's; a vertex permutation or a
   // frame mix-up keeps no vertex near its place).
