@@ -8,7 +8,8 @@
 # the server's ClientMessage parse).
 #
 # Environment: MOCAST_FUZZ_BUILD_DIR (default build-fuzz), JOBS (build parallelism, default 2),
-# NICE (niceness of the runs, default 10), FUZZ_KEEP_CORPUS=1 (keep growing <build>/fuzz-corpus
+# NICE (niceness of the runs, default 10), PARALLEL (targets run at the same time, default 1),
+# FUZZ_KEEP_CORPUS=1 (keep growing <build>/fuzz-corpus
 # instead of starting from the fresh seeds).
 #
 # The fuzzers need clang: the whole tree is configured with CMAKE_CXX_COMPILER=clang++ in its
@@ -33,6 +34,7 @@ targets=("$@")
 build_dir=${MOCAST_FUZZ_BUILD_DIR:-build-fuzz}
 jobs=${JOBS:-2}
 niceness=${NICE:-10}
+parallel=${PARALLEL:-1}
 
 command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ not found (apt-get install clang libclang-rt-14-dev)" >&2; exit 2; }
 
@@ -50,43 +52,65 @@ nice -n "$niceness" cmake --build "$build_dir" -j"$jobs" --target "${build_targe
 
 fuzz_bin=$build_dir/tests/fuzz
 seeds=$build_dir/fuzz-seeds
-rm -rf "$seeds"
+# Fresh seeds are generated aside and replace only the seeds (and corpora) of the targets run
+# here, so that another fuzz.sh on the same build directory keeps running undisturbed.
+fresh=$(mktemp -d "$build_dir/fuzz-seeds.XXXXXX")
 # The generator's own leaks are not what we look for; its encodes run under ASan too.
-ASAN_OPTIONS=detect_leaks=0 "$fuzz_bin/gen_fuzz_corpus" "$seeds/decoder" "$seeds/connectivity" "$seeds" || exit 2
-[[ "${FUZZ_KEEP_CORPUS:-0}" == 1 ]] || rm -rf "$build_dir/fuzz-corpus"
-mkdir -p "$build_dir/fuzz-artifacts"
+ASAN_OPTIONS=detect_leaks=0 "$fuzz_bin/gen_fuzz_corpus" "$fresh/decoder" "$fresh/connectivity" "$fresh" || { rm -rf "$fresh"; exit 2; }
+mkdir -p "$seeds" "$build_dir/fuzz-artifacts"
+for t in "${targets[@]}"; do
+  rm -rf "${seeds:?}/$t"
+  mkdir -p "$fresh/$t"
+  mv "$fresh/$t" "$seeds/$t"
+  [[ "${FUZZ_KEEP_CORPUS:-0}" == 1 ]] || rm -rf "$build_dir/fuzz-corpus/$t"
+done
+rm -rf "$fresh"
 
-status=0
-summary=()
-for target in "${targets[@]}"; do
+# One target: runs it, writes its summary line to <artifacts>/fuzz_<target>.summary, returns 1
+# when the fuzzer stopped on a finding.
+run_target() {
+  local target=$1 log=$build_dir/fuzz-artifacts/fuzz_$1.log
   echo "== fuzz_$target for ${seconds}s (nice $niceness)"
-  log=$build_dir/fuzz-artifacts/fuzz_$target.log
   mkdir -p "$build_dir/fuzz-corpus/$target" "$seeds/$target"
   # rss/malloc limits: a hostile header must not make anything allocate gigabytes; a unit
   # taking more than 10 s is reported as a hang. max_len 4096: the seeds fit (the decoder's are
   # base packets of a few KB; longer inputs only add refinement bits and make runs slower).
   # Regression inputs of the target join the seeds.
-  extra=()
+  local extra=() failed=0
   [[ -d tests/fuzz/regressions/$target ]] && extra+=(tests/fuzz/regressions/$target)
   if ! nice -n "$niceness" "$fuzz_bin/fuzz_$target" \
       -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=2048 -max_len=4096 \
       -print_final_stats=1 -artifact_prefix="$build_dir/fuzz-artifacts/fuzz_$target-" \
       "$build_dir/fuzz-corpus/$target" "$seeds/$target" "${extra[@]}" >"$log" 2>&1; then
-    status=1
+    failed=1
     echo "fuzz_$target FAILED; log: $log" >&2
     grep -E "ERROR|SUMMARY|runtime error|fuzz_[a-z0-9]+:|Test unit written" "$log" | head -20 >&2 || true
   fi
+  local runs rss last cov ft corpus
   runs=$(grep -oP '^stat::number_of_executed_units:\s*\K[0-9]+' "$log" || echo 0)
   rss=$(grep -oP '^stat::peak_rss_mb:\s*\K[0-9]+' "$log" || echo 0)
   last=$(grep -E '^#[0-9]+' "$log" | tail -1 || true)
   cov=$(grep -oP 'cov: \K[0-9]+' <<<"$last" || echo 0)
   ft=$(grep -oP 'ft: \K[0-9]+' <<<"$last" || echo 0)
   corpus=$(grep -oP 'corp: \K[0-9]+' <<<"$last" || echo 0)
-  line=$(printf "%-13s %9s runs %8.0f runs/s  cov %6s  ft %6s  corpus %5s  peak RSS %5s MB" \
-    "fuzz_$target" "$runs" "$(awk -v r="$runs" -v s="$seconds" 'BEGIN{print r/s}')" "$cov" "$ft" "$corpus" "$rss")
-  echo "$line"
-  summary+=("$line")
+  printf "%-13s %9s runs %8.0f runs/s  cov %6s  ft %6s  corpus %5s  peak RSS %5s MB  load %s\n" \
+    "fuzz_$target" "$runs" "$(awk -v r="$runs" -v s="$seconds" 'BEGIN{print r/s}')" "$cov" "$ft" "$corpus" "$rss" \
+    "$(cut -d' ' -f1-3 /proc/loadavg)" | tee "$build_dir/fuzz-artifacts/fuzz_$target.summary"
+  return $failed
+}
+
+# PARALLEL targets at a time (each fuzzer is one process of one thread).
+status=0
+pids=()
+for target in "${targets[@]}"; do
+  run_target "$target" &
+  pids+=($!)
+  if [[ ${#pids[@]} -ge $parallel ]]; then
+    wait "${pids[0]}" || status=1
+    pids=("${pids[@]:1}")
+  fi
 done
-echo "== summary (${seconds} s per target, nice $niceness, load average at the end: $(cut -d' ' -f1-3 /proc/loadavg))"
-printf '%s\n' "${summary[@]}"
+for pid in "${pids[@]}"; do wait "$pid" || status=1; done
+echo "== summary (${seconds} s per target, $parallel at a time, nice $niceness, load average at the end: $(cut -d' ' -f1-3 /proc/loadavg))"
+for target in "${targets[@]}"; do cat "$build_dir/fuzz-artifacts/fuzz_$target.summary"; done
 exit $status
