@@ -43,7 +43,21 @@ StatusOr<Animation> load_animation(const std::string& path, const ReadOptions& o
   return read_animation(path, options);
 }
 
+Status check_stream_header_size(const uint8_t* data, size_t size, const InputLimits& limits, const std::string& label) {
+  // META alone: the MAPS section inflates to per-cluster labels (clusters x vertices),
+  // which a few KB of zstd can make gigabytes of; the size limits must refuse such a header
+  // before describe_stream reads MAPS.
+  StatusOr<ContainerIndex> index = read_container_index(data, size);
+  if (!index.ok()) return index.status().with_context(label);
+  const SectionEntry& meta = *index->find(kSectionMeta);
+  if (Status s = check_section(data, size, meta); !s.ok()) return s.with_context(label);
+  StatusOr<StreamHeader> header = read_meta(data + meta.offset, size_t(meta.length));
+  if (!header.ok()) return header.status().with_context(label);
+  return check_animation_size(header->num_vertices, header->num_frames, limits, label);
+}
+
 Status check_stream_size(const uint8_t* data, size_t size, const InputLimits& limits, const std::string& label) {
+  MOCAST_RETURN_IF_ERROR(check_stream_header_size(data, size, limits, label));
   StatusOr<StreamDescription> description = describe_stream(data, size);
   if (!description.ok()) return description.status().with_context(label);
   return check_animation_size(description->header.num_vertices, description->header.num_frames, limits, label);

@@ -23,8 +23,11 @@ bool is_mocast_file(const std::string& path);
 
 // kLimit when the stream in `data` declares more frames or positions than `limits` allow
 // (from its header, before anything of that size is decoded); errors of describe_stream
-// otherwise. `label` prefixes the message.
+// otherwise. `label` prefixes the message. The header is checked before MAPS is read (its
+// labels, clusters x vertices, are what a hostile header makes large).
 Status check_stream_size(const uint8_t* data, size_t size, const InputLimits& limits, const std::string& label);
+// The same check from the index and META alone, without describe_stream (`mocast info`).
+Status check_stream_header_size(const uint8_t* data, size_t size, const InputLimits& limits, const std::string& label);
 
 // Bytes of a file, or the summed bytes of the files in a folder; 0 for "sample:".
 uint64_t input_bytes(const std::string& path);

@@ -12,7 +12,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -23,12 +25,18 @@
 #include <string>
 #include <vector>
 
+#include "codec/container.h"
+#include "codec/decoder.h"
+#include "codec/encoder.h"
 #include "codec/input.h"
+#include "codec/stream_header.h"
 #include "common/atomic_file.h"
+#include "common/bytes.h"
 #include "common/io.h"
 #include "common/limits.h"
 #include "common/sample.h"
 #include "common/thread_pool.h"
+#include "common/zstd.h"
 #include "tests/gltf_fixtures.h"
 
 namespace fs = std::filesystem;
@@ -337,4 +345,275 @@ TEST_CASE("hostile: out of memory is exit 2 with a message, not SIGABRT", "[host
                              "/long.gltf --max-frames 100000000 --max-memory 8GiB 2>" + dir + "/err.txt");
   CHECK(code == 2);
   CHECK(read_text(dir + "/err.txt").find("out of memory") != std::string::npos);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The .mocast decoder on forged files (format 3.0): values no encoder produces, sections
+// rewritten and laid out again with write_container so that every offset and CRC is right and
+// the forged value reaches the check meant for it.
+// ---------------------------------------------------------------------------------------------
+
+namespace {
+
+// A side x side grid whose height field moves over `frames` frames.
+Animation grid(uint32_t side, uint32_t frames) {
+  Animation a;
+  a.name = "grid";
+  a.source_format = "sample";
+  a.num_vertices = side * side;
+  a.num_frames = frames;
+  a.allocate_positions();
+  for (uint32_t f = 0; f < frames; ++f)
+    for (uint32_t y = 0; y < side; ++y)
+      for (uint32_t x = 0; x < side; ++x) {
+        float* p = a.frame(f) + size_t(y * side + x) * 3;
+        p[0] = float(x);
+        p[1] = float(y);
+        p[2] = 0.5f * std::sin(0.3f * float(x) + 0.5f * float(f)) * std::cos(0.2f * float(y));
+      }
+  for (uint32_t y = 0; y + 1 < side; ++y)
+    for (uint32_t x = 0; x + 1 < side; ++x) {
+      const uint32_t v = y * side + x;
+      a.triangles.insert(a.triangles.end(), {v, v + 1, v + side, v + 1, v + side + 1, v + side});
+    }
+  return a;
+}
+
+std::vector<uint8_t> encode_grid(uint32_t side, uint32_t frames, uint32_t max_segment = 256, int segments = 0) {
+  EncodeOptions o;
+  o.analysis.max_segment_size = max_segment;
+  o.analysis.segments = segments;
+  o.analysis.clusters = 1;
+  auto encoded = encode_animation(grid(side, frames), o);
+  REQUIRE(encoded.ok());
+  return *encoded;
+}
+
+using Sections = std::vector<std::pair<uint32_t, std::vector<uint8_t>>>;
+
+Sections sections_of(const std::vector<uint8_t>& file) {
+  auto index = read_container_index(file.data(), file.size());
+  REQUIRE(index.ok());
+  Sections out;
+  for (const SectionEntry& e : index->sections)
+    out.push_back({e.type, std::vector<uint8_t>(file.begin() + std::ptrdiff_t(e.offset),
+                                                file.begin() + std::ptrdiff_t(e.offset + e.length))});
+  return out;
+}
+
+std::vector<uint8_t>& section(Sections& sections, uint32_t type) {
+  for (auto& [t, bytes] : sections)
+    if (t == type) return bytes;
+  FAIL("no section " << section_name(type));
+  throw std::logic_error("unreachable");
+}
+
+StreamHeader meta_of(Sections& sections) {
+  const std::vector<uint8_t>& bytes = section(sections, kSectionMeta);
+  auto h = read_meta(bytes.data(), bytes.size());
+  REQUIRE(h.ok());
+  return *h;
+}
+
+// The file with its META rewritten by `edit` (offsets and CRCs right).
+template <class Edit>
+std::vector<uint8_t> with_meta(const std::vector<uint8_t>& file, Edit edit) {
+  Sections sections = sections_of(file);
+  StreamHeader h = meta_of(sections);
+  edit(h);
+  section(sections, kSectionMeta) = write_meta(h);
+  return write_container(sections);
+}
+
+// Consistent maps for a header whose every cluster holds `per_cluster` segments of equal size
+// (the last takes the rest) in one group of one mode: what a decoder must refuse or build.
+StreamMaps forged_maps(const StreamHeader& h, uint32_t per_cluster) {
+  StreamMaps m;
+  m.cluster_of_frame.resize(h.num_frames);
+  std::vector<uint32_t> frames(h.clusters, 0);
+  for (uint32_t f = 0; f < h.num_frames; ++f) ++frames[m.cluster_of_frame[f] = f % h.clusters];
+  const uint32_t size = h.num_vertices / per_cluster;
+  for (uint32_t c = 0; c < h.clusters; ++c) {
+    std::vector<uint32_t> labels(h.num_vertices);
+    for (uint32_t v = 0; v < h.num_vertices; ++v) labels[v] = std::min(v / size, per_cluster - 1);
+    m.labels.push_back(std::move(labels));
+    m.group_of_segment.push_back(std::vector<uint32_t>(per_cluster, 0));
+    m.group_classes.push_back(MotionClass(2));
+    m.scale_codes.push_back({0});
+    m.block_top_plane.resize(m.block_top_plane.size() + temporal_level_count(frames[c]) + per_cluster, 0);
+  }
+  return m;
+}
+
+struct Outcome {
+  int exit_code = 0;
+  double seconds = 0;
+  std::string message;
+};
+
+// `mocast <command> file ...` under a 1 GB address-space limit.
+Outcome run_mocast(const std::string& dir, const std::string& command, const std::string& file,
+                   const std::string& rest = "") {
+  const auto start = Clock::now();
+  Outcome o;
+  o.exit_code = run_shell("ulimit -v 1000000; exec timeout 60 " + kMocast + " " + command + " " + file + " " + rest +
+                          " >/dev/null 2>" + dir + "/err.txt");
+  o.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  o.message = read_text(dir + "/err.txt");
+  return o;
+}
+
+// decode_file and `mocast info` / `mocast decode` all refuse `file` with `code`, quickly, with
+// a message naming `words`; nothing is written.
+void check_refused(const std::string& name, const std::vector<uint8_t>& file, ErrorCode code, const std::string& words) {
+  INFO(name);
+  const auto start = Clock::now();
+  auto decoded = decode_file(file);
+  CHECK(code_of(decoded) == error_code_name(code));
+  if (!decoded.ok()) CHECK_THAT(decoded.status().message(), Catch::Contains(words));
+  CHECK(std::chrono::duration<double>(Clock::now() - start).count() < 2.0);
+  const std::string dir = scratch("forged-" + name);
+  write_text(dir + "/in.mocast", std::string(file.begin(), file.end()));
+  for (const std::string command : {"info", "decode"}) {
+    INFO(command);
+    const Outcome o = run_mocast(dir, command, dir + "/in.mocast", command == "decode" ? "-o " + dir + "/out.pc2" : "");
+    CHECK(o.exit_code == 2);
+    CHECK_THAT(o.message, Catch::Contains(words));
+    CHECK(o.seconds < 5.0);
+  }
+  CHECK_FALSE(fs::exists(dir + "/out.pc2"));
+}
+
+}  // namespace
+
+TEST_CASE("hostile .mocast: quantisation steps, boxes and frame rates no encoder writes are refused",
+          "[hostile][decoder]") {
+  const std::vector<uint8_t> file = encode_grid(6, 6);
+  REQUIRE(decode_file(file).ok());
+  // The issue's case: a step of 1e29 decoded (exit 0) to positions of magnitude 1.7e32.
+  check_refused("step-1e29", with_meta(file, [](StreamHeader& h) { h.step = 1e29; }), ErrorCode::kCorrupt, "step");
+  check_refused("step-nan", with_meta(file, [](StreamHeader& h) { h.step = std::nan(""); }), ErrorCode::kCorrupt, "step");
+  check_refused("step-negative", with_meta(file, [](StreamHeader& h) { h.step = -1; }), ErrorCode::kCorrupt, "step");
+  check_refused("step-zero", with_meta(file, [](StreamHeader& h) { h.step = 0; }), ErrorCode::kCorrupt, "step");
+  check_refused("box-nan", with_meta(file, [](StreamHeader& h) { h.box_max[1] = std::nanf(""); }), ErrorCode::kCorrupt,
+                "bounding box");
+  check_refused("box-inf", with_meta(file, [](StreamHeader& h) { h.box_min[0] = -INFINITY; }), ErrorCode::kCorrupt,
+                "bounding box");
+  check_refused("box-inverted", with_meta(file, [](StreamHeader& h) { std::swap(h.box_min[2], h.box_max[2]); }),
+                ErrorCode::kCorrupt, "bounding box");
+  check_refused("box-1e31", with_meta(file, [](StreamHeader& h) { h.box_max[0] = 1e31f; }), ErrorCode::kCorrupt,
+                "bounding box");
+  check_refused("fps-inf", with_meta(file, [](StreamHeader& h) { h.frame_rate = INFINITY; }), ErrorCode::kCorrupt,
+                "frame rate");
+}
+
+TEST_CASE("hostile .mocast: a step within a widened box still decodes inside the box plus its margin",
+          "[hostile][decoder]") {
+  // A box of 1e29 admits a step of 1e29: every position must still be finite and within the
+  // declared box widened by kBoxMargin of its diagonal.
+  const std::vector<uint8_t> file = encode_grid(6, 6);
+  StreamHeader forged;
+  const auto bad = with_meta(file, [&](StreamHeader& h) {
+    h.box_max = {1e29f, 1e29f, 1e29f};
+    h.step = 1e29;
+    forged = h;
+  });
+  auto decoded = decode_file(bad);
+  REQUIRE(decoded.ok());
+  const float margin = float(kBoxMargin * forged.box_diagonal());
+  bool inside = true;
+  for (size_t i = 0; i < decoded->positions.size(); ++i) {
+    const float x = decoded->positions[i];
+    inside = inside && std::isfinite(x) && x >= forged.box_min[i % 3] - margin && x <= forged.box_max[i % 3] + margin;
+  }
+  CHECK(inside);
+}
+
+TEST_CASE("hostile .mocast: cluster counts the frames cannot hold are refused", "[hostile][decoder]") {
+  const std::vector<uint8_t> file = encode_grid(6, 6);
+  check_refused("clusters-over-frames", with_meta(file, [](StreamHeader& h) { h.clusters = h.num_frames + 1; }),
+                ErrorCode::kCorrupt, "cluster count");
+  check_refused("clusters-zero", with_meta(file, [](StreamHeader& h) { h.clusters = 0; }), ErrorCode::kCorrupt,
+                "cluster count");
+  // More clusters than the MAPS section has labels for (META and MAPS disagree).
+  check_refused("clusters-beyond-maps", with_meta(file, [](StreamHeader& h) { h.clusters = h.num_frames; }),
+                ErrorCode::kCorrupt, "MAPS");
+}
+
+TEST_CASE("hostile .mocast: segments beyond the format's bound are refused before any basis is built",
+          "[hostile][decoder]") {
+  // One segment of 1089 vertices (33 x 33), and the issue's 3,000 and 30,000 (which cost seconds
+  // or aborted): META's vertex count forged, MAPS consistent with it.
+  for (uint32_t n : {1089u, 3000u, 30000u}) {
+    Sections sections = sections_of(encode_grid(6, 6));
+    StreamHeader h = meta_of(sections);
+    h.num_vertices = n;
+    section(sections, kSectionMeta) = write_meta(h);
+    section(sections, kSectionMaps) = write_maps(forged_maps(h, 1));
+    check_refused("segment-" + std::to_string(n), write_container(sections), ErrorCode::kLimit,
+                  "a segment of " + std::to_string(n) + " vertices");
+  }
+}
+
+TEST_CASE("hostile .mocast: the largest segment the format allows decodes in bounded time", "[hostile][decoder]") {
+  // 32 x 32 = 1024 = kMaxSegmentVertices, coded as one segment: the dense eigensolve a decoder
+  // must accept (release build: well under a second; the bound leaves room for a loaded CI).
+  const std::vector<uint8_t> file = encode_grid(32, 4, kMaxSegmentVertices, 1);
+  Sections sections = sections_of(file);
+  const std::vector<uint8_t>& maps_bytes = section(sections, kSectionMaps);
+  const StreamHeader h = meta_of(sections);
+  auto maps = read_maps(maps_bytes.data(), maps_bytes.size(), h);
+  REQUIRE(maps.ok());
+  REQUIRE(maps->labels.size() == 1);
+  REQUIRE(*std::max_element(maps->labels[0].begin(), maps->labels[0].end()) == 0);
+  const auto start = Clock::now();
+  auto decoded = decode_file(file);
+  const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  REQUIRE(decoded.ok());
+  CHECK(decoded->num_vertices == 1024);
+  CHECK(seconds < 10.0);
+}
+
+TEST_CASE("hostile .mocast: many clusters of many vertices cost no more than the size limits allow",
+          "[hostile][decoder]") {
+  // A few KB of MAPS (zstd of repeated runs) can claim 4,096 clusters x 2^19 vertices = 8 GB of
+  // segment labels. The CLI's size limits (N x F, --max-memory) must refuse it from META alone,
+  // before MAPS is inflated, and say which limit and flag.
+  Sections sections = sections_of(encode_grid(6, 6));
+  StreamHeader h = meta_of(sections);
+  h.num_vertices = 1u << 19;
+  h.num_frames = 4096;
+  h.clusters = 4096;
+  section(sections, kSectionMeta) = write_meta(h);
+  // MAPS written by hand (write_maps would need the 8 GB of labels itself): every frame its
+  // own cluster, 512 segments of 1024 vertices in one group per cluster, no modes.
+  ByteWriter raw;
+  for (uint32_t f = 0; f < h.num_frames; ++f) raw.varint(f);
+  for (uint32_t c = 0; c < h.clusters; ++c)
+    for (uint32_t s = 0; s < 512; ++s) {
+      raw.varint(s);
+      raw.varint(1023);
+    }
+  for (uint32_t c = 0; c < h.clusters; ++c)
+    for (uint32_t s = 0; s < 512; ++s) raw.varint(0);
+  for (uint32_t c = 0; c < h.clusters; ++c) {
+    raw.u8(2);
+    raw.varint(0);
+  }
+  raw.varint(0);
+  ByteWriter maps;
+  maps.varint(raw.data().size());
+  zstd_compress_append(raw.data().data(), raw.data().size(), 19, maps.data());
+  section(sections, kSectionMaps) = maps.take();
+  const std::vector<uint8_t> file = write_container(sections);
+  CHECK(file.size() < 64 * 1024);
+  const std::string dir = scratch("forged-clusters");
+  write_text(dir + "/in.mocast", std::string(file.begin(), file.end()));
+  for (const std::string command : {"info", "decode"}) {
+    INFO(command);
+    const Outcome o = run_mocast(dir, command, dir + "/in.mocast", command == "decode" ? "-o " + dir + "/out.pc2" : "");
+    CHECK(o.exit_code == 2);
+    CHECK_THAT(o.message, Catch::Contains("--max-memory") || Catch::Contains("--max-frames"));
+    CHECK(o.seconds < 5.0);
+  }
 }

@@ -21,6 +21,9 @@ struct InfoOptions {
 int run_info_encoded(const InfoOptions& opts) {
   auto file = read_file_bytes(opts.input);
   if (!file.ok()) return report_error("info", file.status());
+  if (Status s = check_stream_header_size(file->data(), file->size(), opts.read.limits, opts.input); !s.ok()) {
+    return report_error("info", s);
+  }
   // Only the base packet's description: the GFT bases are not needed to print it.
   StatusOr<StreamDescription> description = describe_stream(file->data(), file->size());
   if (!description.ok()) return report_error("info", description.status().with_context(opts.input));
