@@ -15,13 +15,15 @@
 # The fuzzers need clang: the whole tree is configured with CMAKE_CXX_COMPILER=clang++ in its
 # own build directory, with MOCAST_SANITIZE=ON (ASan + UBSan everywhere) and
 # -fsanitize=fuzzer-no-link on every target so that libFuzzer sees coverage of the codec, not only
-# of the harness; -fno-sanitize-recover=all turns any UBSan report into a crash. The seed corpus
+# of the harness; -fno-sanitize-recover=all turns any UBSan report into a crash. Eigen's own
+# functions carry no coverage instrumentation (tests/fuzz/coverage-ignorelist.txt: half the
+# decoder target's time went to tracing the eigensolves' comparisons) but keep ASan and UBSan. The seed corpus
 # is generated at run time by gen_fuzz_corpus from the current encoder (never committed), so
 # .mocast seeds always have the current format version. Crashes and logs go to
 # <build>/fuzz-artifacts; a crash found and fixed becomes a file in tests/fuzz/regressions/<target>/,
 # which test_fuzz_regressions replays in the ordinary test suite.
 #
-# Prints per target: runs, runs per second, coverage (libFuzzer's cov: edges and ft: features),
+# Prints per target: runs, runs per second (wall and CPU), coverage (libFuzzer's cov: edges and ft: features),
 # corpus size and peak RSS; the same table at the end.
 # Exit status: 0 when no fuzzer crashed, 1 when one did (its reproducer is printed), 2 on a
 # build failure.
@@ -42,7 +44,7 @@ mkdir -p "$build_dir"
 cmake -S . -B "$build_dir" \
   -DCMAKE_CXX_COMPILER=clang++ \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link -fno-sanitize-recover=all" \
+  -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link -fno-sanitize-recover=all -fsanitize-coverage-ignorelist=$PWD/tests/fuzz/coverage-ignorelist.txt" \
   -DMOCAST_SANITIZE=ON -DMOCAST_BUILD_FUZZERS=ON \
   -DMOCAST_BUILD_TESTS=OFF -DMOCAST_BUILD_BENCH=OFF -DMOCAST_BUILD_SERVER=ON -DMOCAST_BUILD_VIEWER=OFF \
   >"$build_dir/configure.log" 2>&1 || { cat "$build_dir/configure.log" >&2; exit 2; }
@@ -76,25 +78,33 @@ run_target() {
   # taking more than 10 s is reported as a hang. max_len 4096: the seeds fit (the decoder's are
   # base packets of a few KB; longer inputs only add refinement bits and make runs slower).
   # Regression inputs of the target join the seeds.
-  local extra=() failed=0
+  local extra=() options=() failed=0
   [[ -d tests/fuzz/regressions/$target ]] && extra+=(tests/fuzz/regressions/$target)
-  if ! nice -n "$niceness" "$fuzz_bin/fuzz_$target" \
+  # The decoder without entropic scheduling: twice the runs in the same time and no less
+  # coverage (60 s each from the seeds: 27,552 runs, cov 2558 against 13,393, cov 2543).
+  [[ $target == decoder ]] && options+=(-entropic=0)
+  # The fuzzer's CPU seconds (user + system, from bash's time): on a shared machine its wall
+  # time says little, so runs per CPU second are printed too.
+  local TIMEFORMAT='%U %S' cpu_file=$build_dir/fuzz-artifacts/fuzz_$target.cpu
+  if ! { time nice -n "$niceness" "$fuzz_bin/fuzz_$target" "${options[@]}" \
       -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=2048 -max_len=4096 \
       -print_final_stats=1 -artifact_prefix="$build_dir/fuzz-artifacts/fuzz_$target-" \
-      "$build_dir/fuzz-corpus/$target" "$seeds/$target" "${extra[@]}" >"$log" 2>&1; then
+      "$build_dir/fuzz-corpus/$target" "$seeds/$target" "${extra[@]}" >"$log" 2>&1; } 2>"$cpu_file"; then
     failed=1
     echo "fuzz_$target FAILED; log: $log" >&2
     grep -E "ERROR|SUMMARY|runtime error|fuzz_[a-z0-9]+:|Test unit written" "$log" | head -20 >&2 || true
   fi
-  local runs rss last cov ft corpus
+  local runs rss last cov ft corpus cpu
+  cpu=$(awk '{print $1 + $2}' "$cpu_file")
   runs=$(grep -oP '^stat::number_of_executed_units:\s*\K[0-9]+' "$log" || echo 0)
   rss=$(grep -oP '^stat::peak_rss_mb:\s*\K[0-9]+' "$log" || echo 0)
   last=$(grep -E '^#[0-9]+' "$log" | tail -1 || true)
   cov=$(grep -oP 'cov: \K[0-9]+' <<<"$last" || echo 0)
   ft=$(grep -oP 'ft: \K[0-9]+' <<<"$last" || echo 0)
   corpus=$(grep -oP 'corp: \K[0-9]+' <<<"$last" || echo 0)
-  printf "%-13s %9s runs %8.0f runs/s  cov %6s  ft %6s  corpus %5s  peak RSS %5s MB  load %s\n" \
-    "fuzz_$target" "$runs" "$(awk -v r="$runs" -v s="$seconds" 'BEGIN{print r/s}')" "$cov" "$ft" "$corpus" "$rss" \
+  printf "%-13s %9s runs %8.0f runs/s  %6.1f CPU s %8.0f runs/CPU s  cov %6s  ft %6s  corpus %5s  peak RSS %5s MB  load %s\n" \
+    "fuzz_$target" "$runs" "$(awk -v r="$runs" -v s="$seconds" 'BEGIN{print r/s}')" "$cpu" \
+    "$(awk -v r="$runs" -v c="$cpu" 'BEGIN{print (c > 0 ? r / c : 0)}')" "$cov" "$ft" "$corpus" "$rss" \
     "$(cut -d' ' -f1-3 /proc/loadavg)" | tee "$build_dir/fuzz-artifacts/fuzz_$target.summary"
   return $failed
 }

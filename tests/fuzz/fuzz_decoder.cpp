@@ -2,17 +2,17 @@
 // bytes"). Built only with MOCAST_BUILD_FUZZERS (clang); run by scripts/fuzz.sh.
 //
 // Checks, beyond "no crash, no sanitizer report":
-// - decode_file() on the input;
 // - the progressive path as a client drives it: ProgressiveDecoder::open() on the whole input,
 //   then add_chunk() for every CHNK section the index lists, clipped to the bytes present (a
 //   truncated transfer), then reconstruct(); the result has the shape the header declares;
-// - determinism: when decode_file() succeeds, the progressive decode (a second, independent
-//   decode of the same bytes) gives bit-identical positions and triangles: the
-//   GFT basis rebuild must not depend on thread scheduling or uninitialised memory. (Two decodes
-//   rather than three: each costs a basis rebuild, slow under the sanitizers.)
-// - a quarter of the inputs (by a hash of the bytes, so a crash reproduces) are decoded once
-//   more with frame skipping k1 = 2, k2 = 3: the fill-from-nearest-frame path on unfiltered
-//   chunks.
+// - a quarter of the inputs (by a hash of the bytes, so a crash reproduces) also go through
+//   decode_file(), and when it succeeds the two decodes must agree bit for bit (positions and
+//   triangles): the GFT basis rebuild must not depend on thread scheduling or uninitialised
+//   memory;
+// - another quarter are decoded once more with frame skipping k1 = 2, k2 = 3: the
+//   fill-from-nearest-frame path on unfiltered chunks.
+// Every decode costs a basis rebuild (dense eigensolves, slow under the sanitizers), so the
+// extra decodes are sampled rather than done for every input.
 //
 // Speed: every decode runs on one thread pool of one thread made once (DecoderOptions::pool),
 // so no run starts threads; seeds are small (tests/fuzz/gen_fuzz_corpus.cpp).
@@ -130,20 +130,25 @@ extern "C" size_t LLVMFuzzerCustomMutator(uint8_t* data, size_t size, size_t max
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const std::vector<uint8_t> file(data, data + size);
-  mocast::DecodeLimits limits;
-  limits.options.pool = &pool();
-  auto first = mocast::decode_file(file, limits);
-  if (first.ok()) check_shape(*first);
   mocast::DecoderOptions options;
   options.pool = &pool();
   mocast::Animation second;
   const bool opened = progressive(data, size, options, second);
+  const uint32_t hash = fnv1a(data, size);
   // decode_file() is open() plus add_chunk() until the bytes end, stopping at the first error;
   // when it succeeded, the progressive loop (which does the same) must agree bit for bit.
-  if (first.ok() && !opened) fail("decode_file succeeded but open() failed on the same bytes");
-  if (first.ok() && !same(*first, second)) fail("two decodes of the same bytes differ");
-  if (opened && (fnv1a(data, size) & 3) == 0) {
+  // One input in four goes through it too (chosen by the hash, so a finding reproduces): each
+  // decode costs a basis rebuild, and the two paths share everything but the loop.
+  if ((hash & 3) == 1) {
+    const std::vector<uint8_t> file(data, data + size);
+    mocast::DecodeLimits limits;
+    limits.options.pool = &pool();
+    auto first = mocast::decode_file(file, limits);
+    if (first.ok()) check_shape(*first);
+    if (first.ok() && !opened) fail("decode_file succeeded but open() failed on the same bytes");
+    if (first.ok() && !same(*first, second)) fail("two decodes of the same bytes differ");
+  }
+  if (opened && (hash & 3) == 0) {
     options.skip = {2, 3};
     mocast::Animation skipped;
     progressive(data, size, options, skipped);
