@@ -6,7 +6,7 @@
 // Usage: node web/build_site.mjs --page web/page --npm NPM_DIR --decoder DIR --out SITE_DIR
 //   NPM_DIR  where web/fetch_npm.sh installed three and esbuild
 //   DIR      where emscripten wrote mocast_decoder.js and mocast_decoder.wasm
-//   SITE_DIR replaced by the site
+//   SITE_DIR where the site goes (the previous build's files, by its manifest, are replaced)
 import { createRequire } from 'node:module';
 import crypto from 'node:crypto';
 import fs from 'node:fs';
@@ -35,7 +35,15 @@ try {
   fail(`esbuild not found in ${npmDir} (web/fetch_npm.sh installs it): ${e.message}`);
 }
 
-fs.rmSync(out, { recursive: true, force: true });
+// The previous build's files go (those its manifest lists); anything else in the folder, such
+// as a .mocast file put there to be served, stays.
+const oldManifest = path.join(out, 'manifest.json');
+if (fs.existsSync(oldManifest)) {
+  for (const f of JSON.parse(fs.readFileSync(oldManifest, 'utf8')).files) {
+    for (const name of [f.name, `${f.name}.gz`]) fs.rmSync(path.join(out, path.basename(name)), { force: true });
+  }
+  fs.rmSync(oldManifest);
+}
 fs.mkdirSync(out, { recursive: true });
 const hashOf = (bytes) => crypto.createHash('sha256').update(bytes).digest('hex').slice(0, 8).toUpperCase();
 const hashedName = (name, bytes) => name.replace(/(\.[a-z]+)$/, `-${hashOf(bytes)}$1`);
@@ -98,10 +106,12 @@ for (const name of pageModules) {
   swap(`<script type="module" src="${name}"></script>`, `${preload}<script type="module" src="${e.file}"></script>`);
 }
 fs.writeFileSync(path.join(out, 'index.html'), html);
+const written = [wasmName, glueName, cssName, 'index.html',
+                 ...Object.keys(result.metafile.outputs).map((f) => path.basename(f))];
 
 // gzip copies and the manifest.
 const files = [];
-for (const name of fs.readdirSync(out).sort()) {
+for (const name of written.sort()) {
   const bytes = fs.readFileSync(path.join(out, name));
   const gz = zlib.gzipSync(bytes, { level: 9 });
   fs.writeFileSync(path.join(out, `${name}.gz`), gz);
