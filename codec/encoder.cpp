@@ -596,9 +596,7 @@ Coded code_at(const Animation& anim, const Transformed& t, const EncodeOptions& 
 // step depends little on the segmentation (another S needs a step within 3 % on cow; another K
 // up to 25 % off) and the search starts from a narrow bracket around it, widened until it
 // holds the answer, instead of the whole range. Both searches stop at the
-// same bracket ratio (0.3 % for a KG target: each 1 % of step closer to the target saves about
-// 0.4 % of the stream, and a try near the answer costs one quantisation), so the steps they
-// find differ by at most that ratio from the exact one.
+// same bracket ratio, so the steps they find differ by at most that ratio from the exact one.
 double choose_step(const Transformed& t, const EncodeOptions& options, double diagonal, const Animation& anim,
                    double near_step = 0) {
   if (options.step > 0) return options.step;
@@ -646,7 +644,7 @@ double choose_step(const Transformed& t, const EncodeOptions& options, double di
     }
   }
   if (options.target_kg > 0) {
-    for (int i = 0; i < 40 && hi / lo > 1.003; ++i) {
+    for (int i = 0; i < 40 && hi / lo > 1.01; ++i) {
       const double mid = std::sqrt(lo * hi);
       (fine_enough(mid) ? lo : hi) = mid;
     }
@@ -702,7 +700,7 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
     EncodeReport report;  // stage times
   };
   // Equal quality. With a target KG every candidate's step meets it (the bisections stop
-  // within 0.3 % in step), so the smaller file wins; with a target rate every candidate is
+  // within 1 % in step), so the smaller file wins; with a target rate every candidate is
   // within the budget, so the lower KG wins. With a given or the default step all candidates
   // are quantised with that one step; the GFT is orthonormal, so their errors are then nearly
   // equal, and the smaller file wins. A
@@ -751,6 +749,21 @@ StatusOr<std::vector<uint8_t>> encode_animation(const Animation& anim, const Enc
       if (segments == rule_segments) continue;
       analysis_options.segments = segments;
       MOCAST_RETURN_IF_ERROR(try_candidate());
+    }
+  }
+  // The size is not monotone in the step at this scale (a mode crossing the floor or the
+  // pruning slope moves it by a few tenths of a percent either way: samba's stream grows by
+  // 0.25 % from step 0.02775 to 0.02783), so two finer steps within the bisection's bracket,
+  // both within the target, are coded too and the smallest file kept.
+  if (step_search && options.target_kg > 0) {
+    const double searched = best->step;
+    for (const double finer : {1.0033, 1.0066}) {
+      const double step = searched / finer;
+      Coded other = code_at(anim, best->t, options, step);
+      if (other.q.kg_error <= options.target_kg && other.bits() < best->coded.bits()) {
+        best->coded = std::move(other);
+        best->step = step;
+      }
     }
   }
   report.analysis_s = analysis_s + best->report.analysis_s;

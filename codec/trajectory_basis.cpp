@@ -55,7 +55,16 @@ PrincipalTrajectories principal_trajectories(const Eigen::MatrixXd& g, uint32_t 
   const bool by_rows = n < m;
   Eigen::MatrixXd own;
   Eigen::MatrixXd& gram = gram_cache ? *gram_cache : own;
-  if (gram.size() == 0) gram = by_rows ? Eigen::MatrixXd(g * g.transpose()) : Eigen::MatrixXd(g.transpose() * g);
+  if (gram.size() == 0) {
+    // Only the lower triangle: the solvers read no other (half the products of a full G G^T).
+    const Eigen::Index side = by_rows ? n : m;
+    gram.setZero(side, side);
+    if (by_rows) {
+      gram.selfadjointView<Eigen::Lower>().rankUpdate(g);
+    } else {
+      gram.selfadjointView<Eigen::Lower>().rankUpdate(g.transpose());
+    }
+  }
   Eigen::VectorXd values;
   Eigen::MatrixXd vectors;
   bool complete = true;
