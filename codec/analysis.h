@@ -7,7 +7,9 @@
 // number of threads. The decoder never runs this: the encoder sends its result.
 // Thread safety: every function here may run concurrently on different inputs; analyze() and
 // compute_motion_features() start their own options.threads workers and join them on return.
-// Cost: dance (7061 vertices, 201 frames, K = 4, S = 10) takes ~0.3 s of CPU (tests/bench).
+// Cost: O(F^2 N) for the frame Gram matrix of the temporal clustering; O(N F) for the features
+// and, times S, per Lloyd iteration of the segmentation's k-means. README's analysis table
+// has the times, from tests/bench/bench_analysis.
 #pragma once
 
 #include <cstdint>
