@@ -371,7 +371,7 @@ struct EmbeddedStream {
 
 EmbeddedStream plan_units(const Quantised& q) {
   EmbeddedStream e;
-  e.units = stream_units(q.top_plane);
+  e.units = stream_units(q.layout, q.top_plane);
   // Per block and plane: how many coefficients become significant there.
   std::vector<std::map<int, uint32_t>> newly(q.blocks.size());
   for (uint32_t b = 0; b < q.blocks.size(); ++b) {

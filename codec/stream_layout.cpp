@@ -4,6 +4,7 @@
 #include <bit>
 #include <cassert>
 #include <cmath>
+#include <numeric>
 
 #include "codec/temporal.h"
 
@@ -27,19 +28,30 @@ uint32_t temporal_level_count(uint32_t count) {
   return levels;
 }
 
-std::vector<Unit> stream_units(const std::vector<int8_t>& block_top_plane) {
+std::vector<Unit> stream_units(const StreamLayout& layout, const std::vector<int8_t>& block_top_plane) {
+  // Inside a plane, the blocks of stronger modes come first, across groups (block order breaks
+  // ties, so a mode's blocks keep their order and follow those of its reference, the previous
+  // mode): a chunk that ends inside a plane then holds the strong modes of every group rather
+  // than every mode of the first groups.
+  std::vector<uint32_t> order(block_top_plane.size());
+  std::iota(order.begin(), order.end(), 0u);
+  const auto scale = [&](uint32_t b) {
+    const Block& block = layout.blocks[b];
+    return layout.groups[block.group].sigma[block.mode];
+  };
+  std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return scale(a) > scale(b); });
   int top = -1;
   for (int8_t p : block_top_plane) top = std::max<int>(top, p);
   std::vector<Unit> out;
   for (int plane = top; plane >= 0; --plane) {
-    for (uint32_t b = 0; b < block_top_plane.size(); ++b) {
+    for (uint32_t b : order) {
       if (block_top_plane[b] >= plane) out.push_back({b, plane});
     }
   }
   return out;
 }
 
-std::vector<Unit> StreamLayout::units() const { return stream_units(block_top_plane); }
+std::vector<Unit> StreamLayout::units() const { return stream_units(*this, block_top_plane); }
 
 std::vector<const std::vector<uint32_t>*> StreamLayout::segment_vertices() const {
   std::vector<const std::vector<uint32_t>*> out;

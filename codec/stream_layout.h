@@ -105,8 +105,9 @@ struct StreamLayout {
 };
 
 // Units in stream order: planes from the highest block top plane down to 0; within a plane,
-// blocks in order; a block takes part from its own top plane down.
-std::vector<Unit> stream_units(const std::vector<int8_t>& block_top_plane);
+// blocks by decreasing mode scale (ties in block order); a block takes part from its own top
+// plane down.
+std::vector<Unit> stream_units(const StreamLayout& layout, const std::vector<int8_t>& block_top_plane);
 
 // The scale of a mode from its code: 2^(code / 64). Codes are bounded by kMaxScaleCode.
 inline constexpr int32_t kMaxScaleCode = 6400;

@@ -262,10 +262,26 @@ MocastRun run_mocast(const Animation& anim, const Config& cfg, double target_kg,
   return run;
 }
 
+// KG of a dedicated encode of `bytes`, interpolated linearly in log bytes / log KG between the
+// two nearest of the dedicated encodes (bytes, KG); negative outside their range.
+double dedicated_kg_at(const std::vector<std::pair<double, double>>& dedicated, double bytes) {
+  std::vector<std::pair<double, double>> points = dedicated;
+  std::sort(points.begin(), points.end());
+  for (size_t i = 0; i + 1 < points.size(); ++i) {
+    const auto [b0, k0] = points[i];
+    const auto [b1, k1] = points[i + 1];
+    if (bytes < b0 || bytes > b1 || b1 <= b0 || k0 <= 0 || k1 <= 0) continue;
+    const double t = std::log(bytes / b0) / std::log(b1 / b0);
+    return std::exp(std::log(k0) + t * std::log(k1 / k0));
+  }
+  return -1;
+}
+
 // The embedded R-D curve: the RDTB rows the encoder recorded, and the KG of a decode of the
-// prefix ending at each chunk (a check that the table tells a receiver the truth).
+// prefix ending at each chunk (a check that the table tells a receiver the truth), beside the KG
+// of a dedicated encode of the prefix's size (issue 11: within 10 %).
 void print_rd_curve(Out& out, const std::string& name, const Animation& anim, const MocastRun& run,
-                    const Config& cfg) {
+                    const std::vector<std::pair<double, double>>& dedicated, const Config& cfg) {
   mocast::ProgressiveDecoder decoder;
   mocast::DecoderOptions dopt;
   dopt.threads = cfg.threads;
@@ -273,8 +289,9 @@ void print_rd_curve(Out& out, const std::string& name, const Animation& anim, co
   const auto table = decoder.rd_table();
   out.text("  embedded R-D curve of the target_kg = %g encode (RDTB rows; 'decoded' = KG of a decode"
            " of that prefix):\n", run.target_kg);
-  out.text("    %5s %10s %8s %7s %11s %11s\n", "chunk", "bytes", "bpvf", "coef%", "KG%(table)",
-           "KG%(decoded)");
+  out.text("    %5s %10s %8s %7s %11s %11s %13s %9s\n", "chunk", "bytes", "bpvf", "coef%", "KG%(table)",
+           "KG%(decoded)", "KG%(dedicated)", "prefix/ded");
+  double worst = 0;
   for (size_t i = 0; i < table.size(); ++i) {
     mocast::DecodeLimits limits;
     limits.max_chunks = uint32_t(i + 1);
@@ -282,13 +299,21 @@ void print_rd_curve(Out& out, const std::string& name, const Animation& anim, co
     auto decoded = mocast::decode_file(run.file, limits);
     const double kg = decoded.ok() ? mocast::kg_error(anim, *decoded) : -1;
     const double bpvf = mocast::bits_per_vertex_frame(table[i].end_byte, anim.num_vertices, anim.num_frames);
-    out.text("    %5zu %10llu %8.4f %6.1f%% %11.4f %11.4f\n", i, (unsigned long long)table[i].end_byte,
-             bpvf, 100.0 * table[i].significant_fraction, double(table[i].kg_error), kg);
+    const double ded = dedicated_kg_at(dedicated, double(table[i].end_byte));
+    if (ded > 0 && kg > 0) {
+      worst = std::max(worst, kg / ded);
+      out.text("    %5zu %10llu %8.4f %6.1f%% %11.4f %11.4f %13.4f %9.3f\n", i, (unsigned long long)table[i].end_byte,
+               bpvf, 100.0 * table[i].significant_fraction, double(table[i].kg_error), kg, ded, kg / ded);
+    } else {
+      out.text("    %5zu %10llu %8.4f %6.1f%% %11.4f %11.4f %13s %9s\n", i, (unsigned long long)table[i].end_byte,
+               bpvf, 100.0 * table[i].significant_fraction, double(table[i].kg_error), kg, "-", "-");
+    }
     out.row({{"table", "mocast_rd"}, {"sequence", name}, {"target_kg", run.target_kg}, {"chunk", i},
              {"bytes", table[i].end_byte}, {"bpvf", bpvf},
              {"significant_fraction", table[i].significant_fraction},
-             {"kg_table", table[i].kg_error}, {"kg_decoded", kg}});
+             {"kg_table", table[i].kg_error}, {"kg_decoded", kg}, {"kg_dedicated", ded}});
   }
+  out.text("    worst prefix / dedicated KG inside the dedicated encodes' range: %.3f (issue 11: <= 1.10)\n", worst);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -926,6 +951,7 @@ int main(int argc, char** argv) {
     if (cfg.want("mocast")) {
       out.text("  mocast:\n    %9s %10s %8s %8s | %8s %9s %9s %8s | %3s %4s %3s %10s\n", "target_kg", "bytes",
                "bpvf", "KG%", "enc_s", "dec_ms", "basis_ms", "parse_ms", "K", "segs", "chk", "step");
+      std::vector<std::pair<double, double>> dedicated;  // (bytes, KG) of every target's encode
       std::unique_ptr<MocastRun> curve;  // the 0.5 % encode (else the last), for its embedded curve
       for (size_t t = 0; t < targets.size(); ++t) {
         const double target = targets[t];
@@ -963,9 +989,10 @@ int main(int argc, char** argv) {
           res.decode_s = run->decode_s;
           res.basis_s = run->basis_s;
         }
+        dedicated.push_back({double(run->bytes), run->kg});
         if (!curve || target == kRatioKg || curve->target_kg != kRatioKg) curve = std::move(run);
       }
-      if (curve) print_rd_curve(out, name, anim, *curve, cfg);
+      if (curve) print_rd_curve(out, name, anim, *curve, dedicated, cfg);
     }
 
     // --- trajectory PCA (anchor_pca.h)
