@@ -312,7 +312,8 @@ QuantisedGroup quantise_group(const GroupSignal& signal, const std::vector<doubl
 // Quantises every group with `step` and lays out the blocks of the modes kept. The error of
 // the complete stream is measured on the spectra: the GFT is orthonormal, so it is the
 // position error.
-Quantised quantise(const Transformed& t, double step) {
+// With error_only, only kg_error is filled in (what the KG step search reads).
+Quantised quantise(const Transformed& t, double step, bool error_only = false) {
   Quantised q;
   std::vector<QuantisedGroup> groups(t.groups.size());
   t.pool->parallel_for(groups.size(), 1, [&](size_t begin, size_t end, int) {
@@ -332,6 +333,8 @@ Quantised quantise(const Transformed& t, double step) {
     q.maps.scale_codes[g] = groups[g].codes;
     error += groups[g].error;
   }
+  q.kg_error = t.signal_energy > 0 ? 100.0 * std::sqrt(error / t.signal_energy) : 0.0;
+  if (error_only) return q;
   q.layout = make_stream_layout(t.layout.num_vertices, q.maps);
   q.blocks.resize(q.layout.blocks.size());
   q.top_plane.resize(q.layout.blocks.size());
@@ -358,7 +361,6 @@ Quantised quantise(const Transformed& t, double step) {
     }
     q.top_plane[b] = int8_t(spiht_top_plane(out.data(), block.size, channels));
   }
-  q.kg_error = t.signal_energy > 0 ? 100.0 * std::sqrt(error / t.signal_energy) : 0.0;
   return q;
 }
 
@@ -613,7 +615,7 @@ double choose_step(const Transformed& t, const EncodeOptions& options, double di
   auto fine_enough = [&](double step) {
     if (step <= known_fine) return true;
     if (step >= known_coarse) return false;
-    const bool fine = options.target_kg > 0 ? quantise(t, step).kg_error <= options.target_kg
+    const bool fine = options.target_kg > 0 ? quantise(t, step, true).kg_error <= options.target_kg
                                             : double(code_at(anim, t, options, step).bits()) > budget_bits;
     (fine ? known_fine : known_coarse) = step;
     return fine;
