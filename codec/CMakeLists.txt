@@ -16,8 +16,8 @@ set(MOCAST_DECODER_SOURCES "${MOCAST_DECODER_SOURCES}" PARENT_SCOPE)
 # mocast_codec: the decoder plus the encoder side (motion analysis, k-means, rate control) and
 # the loading of any input a program takes (codec/input.h). A pure library: no network, no GL.
 add_library(mocast_codec STATIC
-  analysis.cpp encoder.cpp frame_clustering.cpp input.cpp kmeans.cpp motion_classes.cpp
-  motion_curves.cpp motion_features.cpp segmentation.cpp trajectory_basis.cpp)
+  analysis.cpp encoder.cpp encoder_model.cpp frame_clustering.cpp input.cpp kmeans.cpp motion_classes.cpp
+  motion_curves.cpp motion_features.cpp segmentation.cpp stream_writer.cpp trajectory_basis.cpp)
 target_link_libraries(mocast_codec PUBLIC mocast_decoder mocast_common)
 
 add_subdirectory(cli)
