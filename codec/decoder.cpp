@@ -74,7 +74,15 @@ struct ProgressiveDecoder::State {
   // The temporal factor of group g from the temporal blocks `take` accepts.
   template <class Take>
   Eigen::MatrixXf synthesise_directions(uint32_t g, Take take) const;
-  void reconstruct_segment(uint32_t segment, SynthesisScratch& scratch);
+  // Synthesises the segment's frames of ranks [rank_begin, rank_end) in its cluster and writes
+  // rank r's frame at frame_out(r) (num_vertices * 3 floats, output numbering).
+  template <class FrameOut>
+  void reconstruct_segment(uint32_t segment, SynthesisScratch& scratch, uint32_t rank_begin, uint32_t rank_end,
+                           FrameOut frame_out);
+  void finish_bases();
+  // The temporal factors of the dirty groups `want` accepts (their segments become dirty).
+  template <class Want>
+  void update_directions(Want want);
   void update_positions();
   void describe(Animation& out) const;
 };
@@ -343,12 +351,13 @@ double ProgressiveDecoder::skipped_energy(const FrameSkip& skip) const {
   return energy;
 }
 
-void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg, SynthesisScratch& memory) {
+template <class FrameOut>
+void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg, SynthesisScratch& memory, uint32_t rank_begin,
+                                                    uint32_t rank_end, FrameOut frame_out) {
   const CodedSegment& segment = layout.segments[seg];
   // Synthesis runs in single precision, like the basis (the output is float anyway).
   const Eigen::MatrixXf& basis = bases.bases[bases.basis_of_segment[seg]].vectors;
   const uint32_t n = uint32_t(segment.vertices.size());
-  const uint32_t n_all = header.num_vertices;
   const auto& frames = layout.cluster_frames[segment.cluster];
   const Eigen::MatrixXf& b = directions[segment.group];
   const uint32_t modes = uint32_t(b.rows());
@@ -356,7 +365,13 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg, SynthesisScrat
   // coefficient (weak modes have short bands), then by the temporal factor.
   Eigen::Map<Eigen::MatrixXf> spectrum(memory.spectrum.data(), n, modes);
   Eigen::Map<Eigen::MatrixXf> factor(memory.factor.data(), n, modes);
-  Eigen::Map<Eigen::MatrixXf> synthesis(memory.synthesis.data(), n, 3 * Eigen::Index(frames.size()));
+  // The columns of the ranks asked for, widened to whole multiples of 4 from column 0 (or to
+  // the last column): the product kernel then treats every output element as it does in the
+  // product of all frames, which makes one frame's values bit for bit those of all frames'.
+  const Eigen::Index all_columns = 3 * Eigen::Index(frames.size());
+  const Eigen::Index first_column = 3 * Eigen::Index(rank_begin) / 4 * 4;
+  const Eigen::Index end_column = std::min(all_columns, (3 * Eigen::Index(rank_end) + 3) / 4 * 4);
+  Eigen::Map<Eigen::MatrixXf> synthesis(memory.synthesis.data(), n, end_column - first_column);
   int32_t* coefficients = memory.coefficients.data();
   uint32_t band = 0;
   for (uint32_t j = 0; j < modes; ++j) {
@@ -370,7 +385,7 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg, SynthesisScrat
     synthesis.setZero();
   } else {
     factor.noalias() = basis.leftCols(band) * spectrum.topRows(band);
-    synthesis.noalias() = factor * b;
+    synthesis.noalias() = factor * b.middleCols(first_column, end_column - first_column);
   }
   // Clamped to the declared box (META): a hostile step or scale cannot produce absurd or
   // non-finite positions (NaN compares false and becomes the box's lower corner).
@@ -380,25 +395,46 @@ void ProgressiveDecoder::State::reconstruct_segment(uint32_t seg, SynthesisScrat
     low[k] = header.box_min[size_t(k)] - margin;
     high[k] = header.box_max[size_t(k)] + margin;
   }
-  for (uint32_t r = 0; r < frames.size(); ++r) {
-    float* frame = positions.data() + size_t(frames[r]) * n_all * 3;
+  for (uint32_t r = rank_begin; r < rank_end; ++r) {
+    float* frame = frame_out(r);
     for (uint32_t i = 0; i < n; ++i) {
       const uint32_t v = segment.vertices[i];
       float* p = frame + size_t(new_to_old.empty() ? v : new_to_old[v]) * 3;
       for (int k = 0; k < 3; ++k) {
-        const float x = synthesis(i, 3 * r + k);
+        const float x = synthesis(i, 3 * r + k - first_column);
         p[k] = x >= low[k] ? (x <= high[k] ? x : high[k]) : low[k];
       }
     }
   }
 }
 
-void ProgressiveDecoder::State::update_positions() {
+void ProgressiveDecoder::State::finish_bases() {
   if (basis_build) {
     bases = basis_build->finish();
     times.basis_s = basis_build->seconds();
     basis_build.reset();
   }
+}
+
+template <class Want>
+void ProgressiveDecoder::State::update_directions(Want want) {
+  std::vector<uint32_t> dirty_groups;
+  for (uint32_t g = 0; g < layout.groups.size(); ++g) {
+    if (!group_dirty[g] || !want(g)) continue;
+    dirty_groups.push_back(g);
+    group_dirty[g] = false;
+    for (uint32_t seg : layout.groups[g].segments) segment_dirty[seg] = true;
+  }
+  pool->parallel_for(dirty_groups.size(), 1, [&](size_t begin, size_t end, int) {
+    for (size_t k = begin; k < end; ++k) {
+      directions[dirty_groups[k]] =
+          synthesise_directions(dirty_groups[k], [&](const Block& block) { return is_block_sent(layout, block, options.skip); });
+    }
+  });
+}
+
+void ProgressiveDecoder::State::update_positions() {
+  finish_bases();
   const Stopwatch start;
   if (positions.empty()) {
     // Huge pages for the ~10 MB of a typical animation (see common/fresh_memory.h). Reserving
@@ -411,19 +447,7 @@ void ProgressiveDecoder::State::update_positions() {
     std::fill(segment_dirty.begin(), segment_dirty.end(), true);
   }
   // Temporal factors first (a group's segments all read it), then the segments.
-  std::vector<uint32_t> dirty_groups;
-  for (uint32_t g = 0; g < layout.groups.size(); ++g) {
-    if (!group_dirty[g]) continue;
-    dirty_groups.push_back(g);
-    group_dirty[g] = false;
-    for (uint32_t seg : layout.groups[g].segments) segment_dirty[seg] = true;
-  }
-  pool->parallel_for(dirty_groups.size(), 1, [&](size_t begin, size_t end, int) {
-    for (size_t k = begin; k < end; ++k) {
-      directions[dirty_groups[k]] =
-          synthesise_directions(dirty_groups[k], [&](const Block& block) { return is_block_sent(layout, block, options.skip); });
-    }
-  });
+  update_directions([](uint32_t) { return true; });
   std::vector<uint32_t> dirty;
   size_t synthesis_size = 0, factor_size = 0, block_size = 0;
   for (uint32_t seg = 0; seg < layout.segments.size(); ++seg) {
@@ -448,7 +472,13 @@ void ProgressiveDecoder::State::update_positions() {
       memory.spectrum.resize(factor_size);
     }
     if (memory.coefficients.size() < block_size) memory.coefficients.resize(block_size);
-    for (size_t k = begin; k < end; ++k) reconstruct_segment(dirty[k], memory);
+    for (size_t k = begin; k < end; ++k) {
+      const CodedSegment& segment = layout.segments[dirty[k]];
+      const auto& frames = layout.cluster_frames[segment.cluster];
+      reconstruct_segment(dirty[k], memory, 0, uint32_t(frames.size()), [&](uint32_t r) {
+        return positions.data() + size_t(frames[r]) * header.num_vertices * 3;
+      });
+    }
   });
   times.reconstruct_s = start.seconds();
 }
@@ -466,6 +496,31 @@ void ProgressiveDecoder::reconstruct(Animation& out) {
   state_->update_positions();
   state_->describe(out);
   out.positions = state_->positions;
+}
+
+void ProgressiveDecoder::reconstruct_frame(uint32_t f, std::vector<float>& out) {
+  State& s = *state_;
+  s.finish_bases();
+  const uint32_t cluster = s.layout.cluster_of_frame.at(f);
+  const auto& frames = s.layout.cluster_frames[cluster];
+  const uint32_t rank = uint32_t(std::lower_bound(frames.begin(), frames.end(), f) - frames.begin());
+  s.update_directions([&](uint32_t g) { return s.layout.groups[g].cluster == cluster; });
+  // The segments stay dirty: reconstruct() still synthesises all their frames.
+  out.assign(size_t(s.header.num_vertices) * 3, 0.0f);
+  if (s.scratch.empty()) s.scratch.resize(1);
+  State::SynthesisScratch& memory = s.scratch[0];
+  for (uint32_t seg = 0; seg < s.layout.segments.size(); ++seg) {
+    const CodedSegment& segment = s.layout.segments[seg];
+    if (segment.cluster != cluster) continue;
+    const size_t n = segment.vertices.size(), modes = s.layout.groups[segment.group].sigma.size();
+    if (memory.synthesis.size() < n * 8) memory.synthesis.resize(n * 8);  // at most 8 columns
+    if (memory.factor.size() < n * modes) {
+      memory.factor.resize(n * modes);
+      memory.spectrum.resize(n * modes);
+    }
+    if (memory.coefficients.size() < n) memory.coefficients.resize(n);
+    s.reconstruct_segment(seg, memory, rank, rank + 1, [&](uint32_t) { return out.data(); });
+  }
 }
 
 Animation ProgressiveDecoder::release_reconstruction() {

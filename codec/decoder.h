@@ -92,6 +92,11 @@ class ProgressiveDecoder {
   // The same, handing over the decoder's buffer instead of copying it (a later reconstruct()
   // recomputes every segment).
   Animation release_reconstruction();
+  // Frame f (< num_frames) of the current reconstruction alone: num_vertices * 3 floats in the
+  // output numbering, bit for bit what reconstruct() gives for that frame. Synthesises only the
+  // segments of f's cluster and only their columns of frame f, for a viewer's first picture
+  // before the whole animation is synthesised; reconstruct() afterwards still does all of it.
+  void reconstruct_frame(uint32_t f, std::vector<float>& out);
 
  private:
   struct State;
