@@ -42,9 +42,10 @@ if (!fs.existsSync(objDir)) {
   run(['tar', '-xJf', path.join(repo, '..', 'shared', 'data', 'obj-sequences', `${sequence}.tar.xz`), '-C', path.join(build, 'test-data')]);
 }
 const stream = path.join(benchDir, `${sequence}.mocast`);
-// (An encode of an older format, which this build refuses, is made again.)
-const readable = () => spawnSync(mocast, ['info', stream], { encoding: 'utf8' }).status === 0;
-if (!fs.existsSync(stream) || !readable()) run([mocast, 'encode', objDir, '-o', stream, '--force']);
+// Encoded again when the mocast binary is newer: an older encoder's stream may be one this
+// build refuses, or (a format changed without a version bump) one it cannot decode.
+const stale = () => !fs.existsSync(stream) || fs.statSync(stream).mtimeMs < fs.statSync(mocast).mtimeMs;
+if (stale()) run([mocast, 'encode', objDir, '-o', stream, '--force']);
 const streamBytes = fs.statSync(stream).size;
 
 // Native: `mocast decode` (decode_file: all chunks, bases, reconstruction), best of the runs.
@@ -82,8 +83,21 @@ try {
   // Page open -> first coarse frame at 4.49 Mbit/s; the first visit above filled the cache.
   const first = [], complete = [], steps = [];
   for (let r = 0; r < runs; ++r) {
+    // Waited for by the page's console messages: polling it (waitForFunction) would put
+    // playwright's injected script (tens of ms) onto the page's thread while it loads.
+    const ended = new Promise((resolve, reject) => {
+      const timer = setTimeout(() => reject(new Error('the page did not complete in 120 s')), 120000);
+      const on = (m) => {
+        const t = m.text();
+        if (t !== 'mocast: complete' && !(m.type() === 'error' && t.startsWith('mocast: '))) return;
+        clearTimeout(timer);
+        page.off('console', on);
+        resolve();
+      };
+      page.on('console', on);
+    });
     await page.goto(`${base}&cap=4.49`);
-    await page.waitForFunction(() => window.mocastViewer && ['complete', 'error'].includes(window.mocastViewer.state.phase), null, { timeout: 120000 });
+    await ended;
     const s = await page.evaluate(() => window.mocastViewer.state);
     if (s.phase !== 'complete') throw new Error(`page error: ${s.error}`);
     first.push(s.firstFrameMs);
@@ -105,7 +119,9 @@ try {
   // they are given as times on the page clock, not as parts of a sum.
   const m = (k) => median(steps.map((s) => s[k])).toFixed(0);
   console.log(`  page clock (medians, ms since opening): base packet requested ${m('baseRequestMs')}, decoder loaded ${m('moduleMs')}, ` +
-              `base packet in ${m('baseInMs')}, three.js and viewer loaded ${m('viewerMs')}, base decoded ${m('openMs')}, first frame drawn ${m('firstFrameMs')}`);
+              `base packet in ${m('baseInMs')}, three.js and viewer loaded ${m('viewerMs')}, base decoded ${m('openMs')}, ` +
+              `first frame reconstructed ${m('frameReconstructedMs')} (GFT bases ${m('basisMs')} ms of it), first frame drawn ${m('firstFrameMs')}, ` +
+              `whole base animation reconstructed and drawn ${m('allFramesMs')}`);
 } finally {
   await browser.close();
   nginx.kill('SIGTERM');

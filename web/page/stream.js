@@ -62,6 +62,17 @@ export class Decoder {
     const positions = new Float32Array(m.HEAPF32.buffer, m._mc_positions(s), n * f * 3).slice();
     return { numVertices: n, numFrames: f, frameRate: m._mc_frame_rate(s), positions };
   }
+  // Frame f alone (the values reconstruct() gives for it), before the whole animation is
+  // synthesised.
+  reconstructFrame(f) {
+    const m = this.mod, s = this.s;
+    this.check(m._mc_reconstruct_frame(s, f), 'frame');
+    const n = m._mc_num_vertices(s);
+    const positions = new Float32Array(m.HEAPF32.buffer, m._mc_frame_positions(s), n * 3).slice();
+    return { numVertices: n, numFrames: m._mc_num_frames(s), frameRate: m._mc_frame_rate(s), frame: f, positions };
+  }
+  // The box of the whole animation the stream declares: [min x, y, z, max x, y, z].
+  box() { return [0, 1, 2, 3, 4, 5].map((i) => this.mod._mc_box(this.s, i)); }
   triangles() {
     const m = this.mod;
     return new Uint32Array(m.HEAPU32.buffer, m._mc_triangles(this.s), m._mc_num_triangles(this.s) * 3).slice();
@@ -78,6 +89,10 @@ export class Decoder {
     return withHeap(this.mod, new Uint8Array(original.buffer, original.byteOffset, original.byteLength),
                     (p) => this.mod._mc_kg_against(this.s, p, original.length));
   }
+  get numVertices() { return this.mod._mc_num_vertices(this.s); }
+  get numFrames() { return this.mod._mc_num_frames(this.s); }
+  get frameRate() { return this.mod._mc_frame_rate(this.s); }
+  get basisSeconds() { return this.mod._mc_basis_seconds(this.s); }
   get chunkCount() { return this.mod._mc_chunk_count(this.s); }
   get chunksReceived() { return this.mod._mc_chunks_received(this.s); }
   chunkOffset(c) { return this.mod._mc_chunk_offset(this.s, c); }

@@ -20,6 +20,10 @@ const state = {
   log: [],            // per payload: chunk, bytes, bpvf, kgReported, kgTrue, ms (since page start)
   error: null,
   firstFrameMs: null,  // the base's first frame drawn (page clock, ms since navigation)
+  firstFrame: null,    // which frame that was (reconstructed alone, before the others)
+  frameReconstructedMs: null,  // ... when that frame's reconstruction was done (bases included)
+  basisMs: null,       // of which the GFT basis rebuild took (wall clock)
+  allFramesMs: null,   // ... when the base's whole animation was reconstructed after it
   completeMs: null,
   // Page clock at: this script (and so three.js) loaded, decoder loaded, base packet's range
   // requested, its response arriving, its bytes taken by the decoder, decoder open on it.
@@ -35,6 +39,8 @@ function setPhase(phase, text) {
   state.phase = phase;
   document.body.dataset.state = phase;
   $('status').textContent = text || phase;
+  // For scripts that watch the page from outside without running code in it (the benchmark).
+  if (['base shown', 'stopped', 'complete'].includes(phase)) console.debug(`mocast: ${phase}`);
 }
 
 function showError(message) {
@@ -61,6 +67,9 @@ const scene = new THREE.Scene();
 scene.background = new THREE.Color(0x202428);
 const camera = new THREE.PerspectiveCamera(35, 1, 0.01, 1000);
 const controls = new OrbitControls(camera, canvas);
+// Sized now, before the shaders are sent off: resized later, the drawing buffer would be
+// reallocated in the first animation frame, which waits for the GPU process's compile.
+resize();
 scene.add(new THREE.HemisphereLight(0xffffff, 0x444455, 1.6));
 const sun = new THREE.DirectionalLight(0xffffff, 1.8);
 sun.position.set(1, 2, 1.5);
@@ -82,6 +91,7 @@ const anim = {
   numVertices: 0, numFrames: 0, frameRate: 30, positions: null, triangles: null,
   frame: 0, shownFrame: -1, shownVersion: -1, version: 0, time: 0, paused: false,
   colorMode: params.get('color') || 'shaded', colors: null, shownCluster: -1, up: 'y',
+  onlyFrame: null,  // the frame anim.positions holds alone (the first picture), or null: all
 };
 
 function resize() {
@@ -150,33 +160,22 @@ function upAxisOfMesh(p, n) {
   return symmetric === 1 && best >= 0.3 ? 'z' : 'y';
 }
 
-function boxOf(p) {
-  const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
-  for (let i = 0; i < p.length; i += 3) {
-    for (let a = 0; a < 3; ++a) {
-      const x = p[i + a];
-      if (x < lo[a]) lo[a] = x;
-      if (x > hi[a]) hi[a] = x;
-    }
-  }
-  return new THREE.Box3(new THREE.Vector3(...lo), new THREE.Vector3(...hi));
-}
-
-// Builds the mesh from the first reconstruction and frames the camera on the whole animation.
-function buildMesh(rec, triangles) {
+// Builds the mesh from the first frame reconstructed and frames the camera on the box of the
+// whole animation that the stream declares (box: min x, y, z, max x, y, z).
+function buildMesh(rec, triangles, box) {
   const geometry = new THREE.BufferGeometry();
   geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(rec.numVertices * 3), 3));
   geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(rec.numVertices * 3), 3));
   geometry.setAttribute('color', new THREE.BufferAttribute(new Float32Array(rec.numVertices * 3).fill(1), 3));
   geometry.setIndex(new THREE.BufferAttribute(triangles, 1));
   mesh = new THREE.Mesh(geometry, material);
-  const box = boxOf(rec.positions);
   anim.up = upAxisOfMesh(rec.positions, rec.numVertices);
   if (anim.up === 'z') mesh.rotation.x = -Math.PI / 2;
   mesh.frustumCulled = false;
   scene.add(mesh);
   mesh.updateMatrixWorld();
-  const world = box.clone().applyMatrix4(mesh.matrixWorld);
+  const world = new THREE.Box3(new THREE.Vector3(...box.slice(0, 3)), new THREE.Vector3(...box.slice(3)))
+    .applyMatrix4(mesh.matrixWorld);
   const center = world.getCenter(new THREE.Vector3());
   const size = world.getSize(new THREE.Vector3()).length();
   controls.target.copy(center);
@@ -200,11 +199,13 @@ function updateColors() {
 
 function drawFrame() {
   if (!mesh || !anim.positions) return;
-  const f = anim.frame;
+  // Until the whole animation is in, anim.positions holds the one frame reconstructed first.
+  const only = anim.onlyFrame !== null;
+  const f = only ? anim.onlyFrame : anim.frame;
   if (f !== anim.shownFrame || anim.version !== anim.shownVersion) {
     const n3 = anim.numVertices * 3;
     const pos = mesh.geometry.attributes.position;
-    pos.array.set(anim.positions.subarray(f * n3, (f + 1) * n3));
+    pos.array.set(only ? anim.positions : anim.positions.subarray(f * n3, (f + 1) * n3));
     pos.needsUpdate = true;
     mesh.geometry.computeVertexNormals();
     anim.shownFrame = f;
@@ -229,16 +230,15 @@ function tick(t) {
   const dt = (t - last) / 1000;
   last = t;
   resize();
-  if (anim.numFrames > 0 && !anim.paused) {
+  if (anim.numFrames > 0 && !anim.paused && anim.onlyFrame === null) {
     anim.time += dt;
     anim.frame = Math.floor(anim.time * anim.frameRate) % anim.numFrames;
   }
   drawFrame();
   controls.update();
-  // Until there is a mesh, one picture of the background does (SwiftShader's frames cost
-  // the CPU the decoder needs).
-  if (mesh || !anim.backgroundShown) renderer.render(scene, camera);
-  anim.backgroundShown = true;
+  // Nothing is drawn before the mesh: the page's background is the scene's colour, and
+  // SwiftShader's frames cost the CPU the decoder needs.
+  if (mesh) renderer.render(scene, camera);
   requestAnimationFrame(tick);
 }
 requestAnimationFrame(tick);
@@ -284,14 +284,46 @@ async function readPc2(url) {
   return new Float32Array(b.slice(32));
 }
 
+// The first picture of the page: the shown frame reconstructed alone and drawn before the rest
+// of the base's animation is synthesised (onPayload(0) does that next).
+function showFirstFrame(s) {
+  const dec = s.dec;
+  Object.assign(anim, { numVertices: dec.numVertices, numFrames: dec.numFrames, frameRate: dec.frameRate });
+  anim.frame = Math.min(Math.max(0, anim.frame), anim.numFrames - 1);
+  const first = dec.reconstructFrame(anim.frame);
+  state.frameReconstructedMs = performance.now();
+  state.basisMs = dec.basisSeconds * 1000;
+  anim.triangles = dec.triangles();
+  buildMesh(first, anim.triangles, dec.box());
+  anim.positions = first.positions;
+  anim.onlyFrame = anim.frame;
+  anim.session = dec;
+  anim.version++;
+  refreshColors();
+  drawFrame();
+  renderer.render(scene, camera);
+  state.firstFrameMs = performance.now();
+  state.firstFrame = anim.frame;
+  firstFramePositions = first.positions;
+}
+let firstFramePositions = null;
+
+// Resolves once the browser has had the chance to present what was drawn (the next animation
+// frame's task has run); in a hidden tab, which has no animation frames, after 50 ms.
+const afterPresent = () => new Promise((resolve) => {
+  const t = setTimeout(resolve, 50);
+  requestAnimationFrame(() => setTimeout(() => { clearTimeout(t); resolve(); }, 0));
+});
+
 function onPayload(c) {
   const rec = stream.dec.reconstruct();
   if (c === 0) {
     Object.assign(anim, { numVertices: rec.numVertices, numFrames: rec.numFrames, frameRate: rec.frameRate });
     anim.triangles = stream.dec.triangles();
-    if (!mesh) buildMesh(rec, anim.triangles);
+    if (!mesh) buildMesh(rec, anim.triangles, stream.dec.box());
   }
   anim.positions = rec.positions;
+  anim.onlyFrame = null;
   anim.session = stream.dec;
   anim.version++;
   if (c === 0 || anim.colorMode !== 'shaded') refreshColors();
@@ -301,7 +333,8 @@ function onPayload(c) {
   if (c === 0) {
     drawFrame();
     renderer.render(scene, camera);
-    state.firstFrameMs = performance.now();
+    state.allFramesMs = performance.now();
+    if (state.firstFrame === null) state.firstFrameMs = state.allFramesMs;
     setPhase('base shown');
   } else {
     setPhase('refining', `refining: chunk ${c} of ${stream.dec.chunkCount - 1}`);
@@ -347,6 +380,13 @@ async function start(booted = null) {
     await (booted ? booted.opened : mine.openBase());
     if (stream !== mine) return;
     for (const k of ['baseRequestMs', 'baseResponseMs', 'baseInMs', 'openMs']) state[k] = mine[k];
+    // The page's first run shows one frame first; a restart (new k1/k2) keeps playing the
+    // animation it has until the new base's is in.
+    if (!mesh) {
+      showFirstFrame(mine);
+      await afterPresent();
+      if (stream !== mine) return;
+    }
     onPayload(0);
     await mine.refine((c) => { if (stream === mine) onPayload(c); }, (r) => { if (stream === mine) onEnd(r); });
   } catch (e) {
@@ -434,6 +474,8 @@ window.mocastViewer = {
   // Replaces the shown positions (e.g. a native decode, for a reference picture).
   showPositions(positions) { anim.positions = positions; anim.version++; drawFrame(); renderer.render(scene, camera); },
   positions() { return anim.positions; },
+  // The frame the page reconstructed alone and drew first (state.firstFrame).
+  firstFramePositions() { return firstFramePositions; },
   capture(name) {
     const px = capture();
     captures[name] = px;

@@ -1,6 +1,7 @@
 // ctest web_browser_viewer: the web viewer in a real browser. A real nginx
 // (scripts/nginx_serve.sh) serves the site (<build>/web/site) and a sample encode; Debian's
 // chromium, headless, driven by playwright-core, opens the page and must
+//  - draw the shown frame first, reconstructed alone, the same as the whole reconstruction's,
 //  - show the base packet ("base shown": here the quality target stops the run after it),
 //    then refine in place to "complete" after "continue",
 //  - compute for every prefix the same true KG as the native decoder (`mocast decode --chunks c`
@@ -132,6 +133,21 @@ try {
   check(phase === 'stopped', 'base shown, then the quality target stops the run', phase);
   const afterBase = await page.evaluate(() => window.mocastViewer.state.log.length);
   check(afterBase === 1, 'only the base packet was decoded', `${afterBase} payloads`);
+  // The first picture: the shown frame reconstructed alone and drawn before the rest of the
+  // animation, with the values the whole reconstruction then gives that frame, bit for bit.
+  const first = await page.evaluate(() => {
+    const v = window.mocastViewer, s = v.state, one = v.firstFramePositions(), all = v.positions();
+    const n3 = one ? one.length : 0, at = (s.firstFrame ?? 0) * n3;
+    let differing = 0;
+    for (let i = 0; i < n3; ++i) if (Object.is(one[i], all[at + i]) === false) ++differing;
+    return { frame: s.firstFrame, firstMs: s.firstFrameMs, allMs: s.allFramesMs, n3, total: all.length, differing };
+  });
+  check(first.frame === frame && first.firstMs < first.allMs,
+        'the first frame is drawn before the rest of the base animation is reconstructed',
+        `frame ${first.frame} drawn at ${first.firstMs?.toFixed(0)} ms, all frames at ${first.allMs?.toFixed(0)} ms`);
+  check(first.n3 > 0 && first.total > first.n3 && first.differing === 0,
+        'the first frame equals that frame of the whole reconstruction bit for bit',
+        `${first.differing} of ${first.n3} values differ`);
   const baseCapture = await page.evaluate(() => window.mocastViewer.capture('base'));
   await page.screenshot({ path: path.join(out, 'base.png') });
   check(baseCapture.nonBackground > 0.005, 'the base picture is not blank', `${(baseCapture.nonBackground * 100).toFixed(1)} % of the pixels`);

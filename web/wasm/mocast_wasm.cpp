@@ -36,6 +36,7 @@ struct Session {
   ProgressiveDecoder decoder;
   FrameSkip skip;
   Animation anim;
+  std::vector<float> frame;          // the last mc_reconstruct_frame() result
   std::vector<uint32_t> new_to_old;  // coded -> output vertex numbering (empty: the same)
   std::vector<float> colors;         // clusters * N * 3, the last mc_colors() result
   // The chunk being fetched with frame skipping: its header and the ranges to fetch.
@@ -184,11 +185,28 @@ EMSCRIPTEN_KEEPALIVE int mc_reconstruct(Session* s) {
   return 0;
 }
 EMSCRIPTEN_KEEPALIVE const float* mc_positions(Session* s) { return s->anim.positions.data(); }
-EMSCRIPTEN_KEEPALIVE const uint32_t* mc_triangles(Session* s) { return s->anim.triangles.data(); }
-EMSCRIPTEN_KEEPALIVE int mc_num_vertices(Session* s) { return int(s->anim.num_vertices); }
-EMSCRIPTEN_KEEPALIVE int mc_num_frames(Session* s) { return int(s->anim.num_frames); }
-EMSCRIPTEN_KEEPALIVE int mc_num_triangles(Session* s) { return int(s->anim.num_triangles()); }
-EMSCRIPTEN_KEEPALIVE double mc_frame_rate(Session* s) { return s->anim.frame_rate; }
+// Frame f alone, as mc_reconstruct() would give it (the viewer's first picture, drawn before the
+// whole animation is synthesised); then mc_frame_positions() points at num_vertices * 3 floats,
+// valid until the next call.
+EMSCRIPTEN_KEEPALIVE int mc_reconstruct_frame(Session* s, int f) {
+  if (!s->decoder.is_open() || f < 0 || uint32_t(f) >= s->decoder.header().num_frames) {
+    return fail(s, make_error(ErrorCode::kInvalid, "no frame " + std::to_string(f)));
+  }
+  s->decoder.reconstruct_frame(uint32_t(f), s->frame);
+  return 0;
+}
+EMSCRIPTEN_KEEPALIVE const float* mc_frame_positions(Session* s) { return s->frame.data(); }
+// The box of the whole animation that META declares (axis 0-2: min, 3-5: max).
+EMSCRIPTEN_KEEPALIVE double mc_box(Session* s, int i) {
+  const StreamHeader& h = s->decoder.header();
+  return i < 3 ? h.box_min[size_t(i)] : h.box_max[size_t(i - 3)];
+}
+// The stream's triangles, counts and frame rate (valid once mc_open() succeeded).
+EMSCRIPTEN_KEEPALIVE const uint32_t* mc_triangles(Session* s) { return s->decoder.triangles().data(); }
+EMSCRIPTEN_KEEPALIVE int mc_num_vertices(Session* s) { return int(s->decoder.header().num_vertices); }
+EMSCRIPTEN_KEEPALIVE int mc_num_frames(Session* s) { return int(s->decoder.header().num_frames); }
+EMSCRIPTEN_KEEPALIVE int mc_num_triangles(Session* s) { return int(s->decoder.triangles().size() / 3); }
+EMSCRIPTEN_KEEPALIVE double mc_frame_rate(Session* s) { return s->decoder.header().frame_rate; }
 EMSCRIPTEN_KEEPALIVE double mc_spiht_seconds(Session* s) { return s->decoder.times().spiht_s; }
 EMSCRIPTEN_KEEPALIVE double mc_basis_seconds(Session* s) { return s->decoder.times().basis_s; }
 
