@@ -7,6 +7,9 @@
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <tuple>
+#include <utility>
+#include <vector>
 
 #include "codec/encoder_model.h"
 #include "codec/stream_header.h"
@@ -33,25 +36,131 @@ double choose_step(const Transformed& t, const EncodeOptions& options, double di
   // True when the step is fine enough for the target: within the KG error, or over the budget
   // (then the answer is coarser). Both hold for every step below a threshold and for none
   // above it, so the steps tried so far bound it: a step at or below one found fine is fine,
-  // at or above one found too coarse is not, without quantising again. The searches below are
-  // the same bisections as without that memory and find the same step; it only lets a first
-  // bracket (below) spare them the tries far from the answer, which are the expensive ones
-  // (a fine step keeps hundreds of modes of every group).
+  // at or above one found too coarse is not, without quantising again. The searches below
+  // find the same step as a plain bisection; this memory only lets a first bracket (below)
+  // spare them the tries far from the answer, which are the expensive ones (a fine step keeps
+  // hundreds of modes of every group).
   double known_fine = 0, known_coarse = std::numeric_limits<double>::infinity();
+  // Every try's log step and log KG, for the secant below.
+  struct Try {
+    double log_step, log_kg;
+  };
+  std::vector<Try> tries;
   auto fine_enough = [&](double step) {
     if (step <= known_fine) return true;
     if (step >= known_coarse) return false;
-    const bool fine = options.target_kg > 0 ? quantise(t, step, true).kg_error <= options.target_kg
-                                            : double(code_at(anim, t, options, step).bits()) > budget_bits;
+    bool fine;
+    if (options.target_kg > 0) {
+      const double kg = quantise(t, step, true).kg_error;
+      tries.push_back({std::log(step), std::log(std::max(kg, 1e-300))});
+      fine = kg <= options.target_kg;
+    } else {
+      fine = double(code_at(anim, t, options, step).bits()) > budget_bits;
+    }
     (fine ? known_fine : known_coarse) = step;
     return fine;
   };
   const double floor_step = diagonal * 1e-7, ceiling_step = diagonal * 0.5;
   double lo = floor_step, hi = ceiling_step;
+  constexpr double kNearBracket = 1.03;
+  const double first_probe = std::clamp(options.step_fraction * diagonal * 4, floor_step, ceiling_step);
+  if (options.target_kg > 0) {
+    // The bisection below (the first bracket from near_step or from a probe, then halving it
+    // to 1 %), without trying its midpoints one by one. When the error grows with the step its
+    // answer is the lower end of the one final bracket whose lower end is fine and whose upper
+    // end is not (floor_step and ceiling_step count as fine and too coarse untried), so that
+    // bracket is guessed from a secant in log-log space through the two tries nearest the
+    // target (KG is close to a power of the step there; a slope of 1 from one try, near_step
+    // itself from none), then its ends are tried, moving one bracket at a time while they say
+    // the answer is beyond, and widening the first bracket as the bisection would when the
+    // answer is outside it. The same step in 3 tries for cow's first candidate and 2 for the
+    // others, where the bisection took 11 and 5-6.
+    if (near_step > 0) {
+      lo = std::max(floor_step, near_step / kNearBracket);
+      hi = std::min(ceiling_step, near_step * kNearBracket);
+      // The principal trajectories down to the floor the bisection's first try (lo) set.
+      prepare_modes(t, lo);
+    } else {
+      fine_enough(first_probe);  // the bisection's first try, which sets the modes' floor
+    }
+    // The final bracket the bisection reaches when every midpoint at or below x is fine.
+    auto bracket_of = [&](double x) {
+      double l = lo, h = hi;
+      for (int i = 0; i < 40 && h / l > 1.01; ++i) {
+        const double mid = std::sqrt(l * h);
+        (mid <= x ? l : h) = mid;
+      }
+      return std::pair<double, double>(l, h);
+    };
+    const double log_target = std::log(options.target_kg);
+    for (int widen = 0; widen < 1000; ++widen) {
+      int beyond = 0;  // -1: the answer is below lo, +1: above hi
+      for (int i = 0; i < 1000 && beyond == 0; ++i) {
+        // Between the finest step known too coarse and the coarsest known fine: the secant's
+        // estimate in log-log space (through the nearest tries on either side of the target,
+        // or from the tries on one side), or their middle once it has missed three times.
+        const double known_lo = std::max(lo, known_fine), known_hi = std::min(hi, known_coarse);
+        double x = near_step > 0 ? near_step : std::sqrt(lo * hi);
+        if (i >= 3) {
+          x = std::sqrt(known_lo * known_hi);
+        } else if (!tries.empty()) {
+          const Try* below = nullptr;  // the coarsest fine try
+          const Try* above = nullptr;  // the finest coarse one
+          const Try* nearest = &tries[0];
+          const Try* farthest = &tries[0];
+          for (const Try& a : tries) {
+            if (a.log_kg <= log_target && (!below || a.log_step > below->log_step)) below = &a;
+            if (a.log_kg > log_target && (!above || a.log_step < above->log_step)) above = &a;
+            if (std::abs(a.log_kg - log_target) < std::abs(nearest->log_kg - log_target)) nearest = &a;
+          }
+          for (const Try& a : tries) {
+            if (std::abs(a.log_step - nearest->log_step) > std::abs(farthest->log_step - nearest->log_step)) farthest = &a;
+          }
+          const Try* a = below && above ? below : nearest;
+          const Try* b = below && above ? above : farthest;
+          // KG grows about as step^0.8 near KG 0.5 % on the bench sequences.
+          double slope = 0.8;
+          if (a->log_step != b->log_step) {
+            const double s = (b->log_kg - a->log_kg) / (b->log_step - a->log_step);
+            if (std::isfinite(s) && s > 0.1 && s < 10) slope = s;
+          }
+          x = std::exp(a->log_step + (log_target - a->log_kg) / slope);
+        }
+        const auto [l, h] = bracket_of(std::clamp(x, known_lo, known_hi * (1 - 1e-12)));
+        // Each pass tries at least one new end: l < known_hi and h > known_lo.
+        if (!(l <= floor_step || fine_enough(l))) {
+          if (l <= lo) beyond = -1;
+        } else if (h < ceiling_step && fine_enough(h)) {
+          if (h >= hi) beyond = 1;
+        } else {
+          return l;
+        }
+      }
+      // The bisection's widening of the first bracket (only a near_step bracket has tried ends).
+      if (beyond < 0) {
+        hi = lo;
+        lo = std::max(floor_step, lo / (kNearBracket * kNearBracket));
+        while (lo > floor_step && !fine_enough(lo)) {
+          hi = lo;
+          lo = std::max(floor_step, lo / (kNearBracket * kNearBracket));
+        }
+      } else if (beyond > 0) {
+        lo = hi;
+        hi = std::min(ceiling_step, hi * kNearBracket * kNearBracket);
+        while (hi < ceiling_step && fine_enough(hi)) {
+          lo = hi;
+          hi = std::min(ceiling_step, hi * kNearBracket * kNearBracket);
+        }
+      } else {
+        break;  // no bracket settled in 1000 moves: not reached for a finite error
+      }
+    }
+    return lo;
+  }
   if (near_step == 0) {
     // First bracket, within a factor of 2, from the default step (about the error of KG 0.5 %
     // on the bench sequences), coarse steps first: they keep the fewest modes.
-    double probe = std::clamp(options.step_fraction * diagonal * 4, floor_step, ceiling_step);
+    double probe = first_probe;
     if (fine_enough(probe)) {
       while (probe < ceiling_step && fine_enough(probe)) probe = std::min(ceiling_step, probe * 2);
     } else {
@@ -59,24 +168,16 @@ double choose_step(const Transformed& t, const EncodeOptions& options, double di
     }
   }
   if (near_step > 0) {
-    constexpr double kBracket = 1.03;
-    lo = std::max(floor_step, near_step / kBracket);
-    hi = std::min(ceiling_step, near_step * kBracket);
+    lo = std::max(floor_step, near_step / kNearBracket);
+    hi = std::min(ceiling_step, near_step * kNearBracket);
     while (lo > floor_step && !fine_enough(lo)) {
       hi = lo;
-      lo = std::max(floor_step, lo / (kBracket * kBracket));
+      lo = std::max(floor_step, lo / (kNearBracket * kNearBracket));
     }
     while (hi < ceiling_step && fine_enough(hi)) {
       lo = hi;
-      hi = std::min(ceiling_step, hi * kBracket * kBracket);
+      hi = std::min(ceiling_step, hi * kNearBracket * kNearBracket);
     }
-  }
-  if (options.target_kg > 0) {
-    for (int i = 0; i < 40 && hi / lo > 1.01; ++i) {
-      const double mid = std::sqrt(lo * hi);
-      (fine_enough(mid) ? lo : hi) = mid;
-    }
-    return lo;
   }
   for (int i = 0; i < 24 && hi / lo > 1.02; ++i) {
     const double mid = std::sqrt(lo * hi);

@@ -144,7 +144,23 @@ QuantisedGroup quantise_group(const GroupSignal& signal, const std::vector<doubl
   return out;
 }
 
+// The group's principal trajectories down to the floor `step` needs, computed again when a
+// finer step needs more than the last computation covered.
+void ensure_modes(const GroupSignal& signal, double step) {
+  if (!signal.has_modes || signal.modes.covered > kModeFloor * step) {
+    // Half the floor this step needs: the step search's next tries are rarely finer than that.
+    signal.modes = principal_trajectories(signal.spectrum, kMaxModes, 1e-7, 0.5 * kModeFloor * step, &signal.gram);
+    signal.has_modes = true;
+  }
+}
+
 }  // namespace
+
+void prepare_modes(const Transformed& t, double step) {
+  t.pool->parallel_for(t.groups.size(), 1, [&](size_t begin, size_t end, int) {
+    for (size_t g = begin; g < end; ++g) ensure_modes(t.groups[g], step);
+  });
+}
 
 Status prepare(const Animation& anim, const EncodeOptions& options, Prepared& p) {
   p.pool = std::make_unique<ThreadPool>(options.threads);
@@ -248,12 +264,7 @@ Quantised quantise(const Transformed& t, double step, bool error_only) {
   std::vector<QuantisedGroup> groups(t.groups.size());
   t.pool->parallel_for(groups.size(), 1, [&](size_t begin, size_t end, int) {
     for (size_t g = begin; g < end; ++g) {
-      const GroupSignal& signal = t.groups[g];
-      if (!signal.has_modes || signal.modes.covered > kModeFloor * step) {
-        // Half the floor this step needs: the step search's next tries are rarely finer than that.
-        signal.modes = principal_trajectories(signal.spectrum, kMaxModes, 1e-7, 0.5 * kModeFloor * step, &signal.gram);
-        signal.has_modes = true;
-      }
+      ensure_modes(t.groups[g], step);
       groups[g] = quantise_group(t.groups[g], t.rank_weights[t.layout.groups[g].cluster], step);
     }
   });

@@ -87,4 +87,9 @@ struct Quantised {
 // With error_only, only kg_error is filled in (what the KG step search reads).
 Quantised quantise(const Transformed& t, double step, bool error_only = false);
 
+// The principal trajectories quantise(t, step) would compute first, without quantising: the
+// modes' floor is set by the first step a candidate is quantised at, so a search that starts
+// elsewhere calls this to get the same modes (and streams) as one that starts at `step`.
+void prepare_modes(const Transformed& t, double step);
+
 }  // namespace mocast
