@@ -114,13 +114,15 @@ try {
   console.log(`decode of the whole stream: wasm in chromium ${wasm.toFixed(1)} ms (best, single thread), native ${native.toFixed(1)} ms (best, mocast decode, ${os.cpus().length} threads): ${(wasm / native).toFixed(2)}x`);
   console.log(`decoder size: mocast_decoder.wasm ${wasmFile.bytes} B + mocast_decoder.js ${js.bytes} B = ${wasmFile.bytes + js.bytes} B (gzip -9: ${wasmFile.gzip + js.gzip} B)`);
   console.log(`page size: ${initial.length} files loaded before the first frame, ${sum(initial, 'bytes')} B (gzip -9: ${sum(initial, 'gzip')} B): ${initial.map((f) => f.name).join(' ')}`);
+  const aa = steps[0].antialias;
+  console.log(`renderer: ${aa === undefined ? 'not reported by this page' : aa ? 'multisampling' : 'no multisampling (a software rasteriser)'}`);
   console.log(`page open -> first coarse frame at 4.49 Mbit/s: median ${median(first).toFixed(0)} ms (min ${Math.min(...first).toFixed(0)}, max ${Math.max(...first).toFixed(0)}); -> complete: median ${median(complete).toFixed(0)} ms`);
   // The steps overlap (the base packet is fetched while the decoder and three.js load), so
   // they are given as times on the page clock, not as parts of a sum.
-  const m = (k) => median(steps.map((s) => s[k])).toFixed(0);
+  const m = (k) => (steps.every((s) => typeof s[k] === 'number') ? median(steps.map((s) => s[k])).toFixed(0) : '-');
   console.log(`  page clock (medians, ms since opening): base packet requested ${m('baseRequestMs')}, decoder loaded ${m('moduleMs')}, ` +
               `base packet in ${m('baseInMs')}, three.js and viewer loaded ${m('viewerMs')}, base decoded ${m('openMs')}, ` +
-              `first frame reconstructed ${m('frameReconstructedMs')} (GFT bases ${m('basisMs')} ms of it), first frame drawn ${m('firstFrameMs')}, ` +
+              `first frame reconstructed ${m('frameReconstructedMs')} (GFT bases ${m('basisMs')} ms of it), first frame drawn ${m('firstFrameMs')} (by the GPU ${m('firstFrameGpuMs')}), ` +
               `whole base animation reconstructed and drawn ${m('allFramesMs')}`);
 } finally {
   await browser.close();

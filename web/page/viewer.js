@@ -24,6 +24,7 @@ const state = {
   frameReconstructedMs: null,  // ... when that frame's reconstruction was done (bases included)
   basisMs: null,       // of which the GFT basis rebuild took (wall clock)
   allFramesMs: null,   // ... when the base's whole animation was reconstructed after it
+  firstFrameGpuMs: null,  // ... when the GPU had drawn it (a fence; seen at most this late)
   completeMs: null,
   // Page clock at: this script (and so three.js) loaded, decoder loaded, base packet's range
   // requested, its response arriving, its bytes taken by the decoder, decoder open on it.
@@ -60,8 +61,25 @@ function showError(message) {
 // header takes longer than 50 ms.
 if (globalThis.mocastPrefetch) await Promise.race([globalThis.mocastPrefetch.base, sleepMs(50)]);
 
-const canvas = $('view');
-const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+// The drawing context. A software rasteriser (SwiftShader, as in headless Chromium, or llvmpipe)
+// gets no multisampling: there 4x MSAA made each frame cost 3-4 times as much and held the first
+// picture back by 100-300 ms on the GPU process after render() returned. A GPU gets it (on a
+// fresh canvas: a canvas keeps the attributes of its first context).
+function createContext() {
+  const attributes = { alpha: true, depth: true, stencil: false, premultipliedAlpha: true, preserveDrawingBuffer: true };
+  const probe = $('view');
+  const gl = probe.getContext('webgl2', { ...attributes, antialias: false });
+  if (!gl) return { canvas: probe, context: undefined };  // three.js reports it
+  const info = gl.getExtension('WEBGL_debug_renderer_info');
+  const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+  if (/swiftshader|llvmpipe|softpipe|software/i.test(name)) return { canvas: probe, context: gl };
+  const fresh = probe.cloneNode(false);
+  probe.replaceWith(fresh);
+  return { canvas: fresh, context: fresh.getContext('webgl2', { ...attributes, antialias: true }) || undefined };
+}
+const { canvas, context } = createContext();
+const renderer = new THREE.WebGLRenderer({ canvas, context, preserveDrawingBuffer: true });
+state.antialias = renderer.getContext().getContextAttributes().antialias;
 renderer.setPixelRatio(1);
 const scene = new THREE.Scene();
 scene.background = new THREE.Color(0x202428);
@@ -304,9 +322,29 @@ function showFirstFrame(s) {
   renderer.render(scene, camera);
   state.firstFrameMs = performance.now();
   state.firstFrame = anim.frame;
+  watchGpu((ms) => { state.firstFrameGpuMs = ms; });
   firstFramePositions = first.positions;
 }
 let firstFramePositions = null;
+
+// Calls done(page clock) once the GPU has executed the commands issued so far (a WebGL2 fence,
+// polled without blocking: render() returns when the commands are queued, and SwiftShader
+// takes a while after that). The poll runs only when this thread is free, so the time is an
+// upper bound.
+function watchGpu(done) {
+  const gl = renderer.getContext();
+  const sync = gl.fenceSync(gl.SYNC_GPU_COMMANDS_COMPLETE, 0);
+  gl.flush();
+  const poll = () => {
+    if (gl.getSyncParameter(sync, gl.SYNC_STATUS) === gl.SIGNALED) {
+      gl.deleteSync(sync);
+      done(performance.now());
+    } else {
+      setTimeout(poll, 2);
+    }
+  };
+  poll();
+}
 
 // Resolves once the browser has had the chance to present what was drawn (the next animation
 // frame's task has run); in a hidden tab, which has no animation frames, after 50 ms.
