@@ -122,7 +122,7 @@ try {
   const m = (k) => (steps.every((s) => typeof s[k] === 'number') ? median(steps.map((s) => s[k])).toFixed(0) : '-');
   console.log(`  page clock (medians, ms since opening): base packet requested ${m('baseRequestMs')}, decoder loaded ${m('moduleMs')}, ` +
               `base packet in ${m('baseInMs')}, three.js and viewer loaded ${m('viewerMs')}, base decoded ${m('openMs')}, ` +
-              `first frame reconstructed ${m('frameReconstructedMs')} (GFT bases ${m('basisMs')} ms of it), first frame drawn ${m('firstFrameMs')} (by the GPU ${m('firstFrameGpuMs')}), ` +
+              `first frame reconstructed ${m('frameReconstructedMs')} (in ${m('frameReconstructionMs')} ms, the GFT bases included), first frame drawn ${m('firstFrameMs')} (by the GPU ${m('firstFrameGpuMs')}), ` +
               `whole base animation reconstructed and drawn ${m('allFramesMs')}`);
 } finally {
   await browser.close();

@@ -92,7 +92,6 @@ export class Decoder {
   get numVertices() { return this.mod._mc_num_vertices(this.s); }
   get numFrames() { return this.mod._mc_num_frames(this.s); }
   get frameRate() { return this.mod._mc_frame_rate(this.s); }
-  get basisSeconds() { return this.mod._mc_basis_seconds(this.s); }
   get chunkCount() { return this.mod._mc_chunk_count(this.s); }
   get chunksReceived() { return this.mod._mc_chunks_received(this.s); }
   chunkOffset(c) { return this.mod._mc_chunk_offset(this.s, c); }

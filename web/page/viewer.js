@@ -21,8 +21,8 @@ const state = {
   error: null,
   firstFrameMs: null,  // the base's first frame drawn (page clock, ms since navigation)
   firstFrame: null,    // which frame that was (reconstructed alone, before the others)
-  frameReconstructedMs: null,  // ... when that frame's reconstruction was done (bases included)
-  basisMs: null,       // of which the GFT basis rebuild took (wall clock)
+  frameReconstructedMs: null,  // ... when that frame's reconstruction was done
+  frameReconstructionMs: null,  // how long it took (with the GFT basis rebuild, most of it)
   allFramesMs: null,   // ... when the base's whole animation was reconstructed after it
   firstFrameGpuMs: null,  // ... when the GPU had drawn it (a fence; seen at most this late)
   completeMs: null,
@@ -80,6 +80,9 @@ function createContext() {
 const { canvas, context } = createContext();
 const renderer = new THREE.WebGLRenderer({ canvas, context, preserveDrawingBuffer: true });
 state.antialias = renderer.getContext().getContextAttributes().antialias;
+// The material is fixed and its shaders are three.js's own: their info logs are not read back at
+// the first draw (each a synchronous round trip to the GPU process).
+renderer.debug.checkShaderErrors = false;
 renderer.setPixelRatio(1);
 const scene = new THREE.Scene();
 scene.background = new THREE.Color(0x202428);
@@ -215,6 +218,30 @@ function updateColors() {
   anim.shownCluster = -1;
 }
 
+// Area-weighted vertex normals, as BufferGeometry.computeVertexNormals() gives them, in one
+// typed loop: three.js's goes through an accessor per vertex, several times slower, and this
+// runs for every frame shown (the first one on the way to the first picture).
+function computeNormals(p, triangles, out) {
+  out.fill(0);
+  for (let t = 0; t < triangles.length; t += 3) {
+    const a = triangles[t] * 3, b = triangles[t + 1] * 3, c = triangles[t + 2] * 3;
+    const cbx = p[c] - p[b], cby = p[c + 1] - p[b + 1], cbz = p[c + 2] - p[b + 2];
+    const abx = p[a] - p[b], aby = p[a + 1] - p[b + 1], abz = p[a + 2] - p[b + 2];
+    const nx = cby * abz - cbz * aby, ny = cbz * abx - cbx * abz, nz = cbx * aby - cby * abx;
+    for (const v of [a, b, c]) {
+      out[v] += nx;
+      out[v + 1] += ny;
+      out[v + 2] += nz;
+    }
+  }
+  for (let i = 0; i < out.length; i += 3) {
+    const l = Math.hypot(out[i], out[i + 1], out[i + 2]) || 1;
+    out[i] /= l;
+    out[i + 1] /= l;
+    out[i + 2] /= l;
+  }
+}
+
 function drawFrame() {
   if (!mesh || !anim.positions) return;
   // Until the whole animation is in, anim.positions holds the one frame reconstructed first.
@@ -225,7 +252,9 @@ function drawFrame() {
     const pos = mesh.geometry.attributes.position;
     pos.array.set(only ? anim.positions : anim.positions.subarray(f * n3, (f + 1) * n3));
     pos.needsUpdate = true;
-    mesh.geometry.computeVertexNormals();
+    const normal = mesh.geometry.attributes.normal;
+    computeNormals(pos.array, anim.triangles, normal.array);
+    normal.needsUpdate = true;
     anim.shownFrame = f;
     anim.shownVersion = anim.version;
   }
@@ -308,9 +337,10 @@ function showFirstFrame(s) {
   const dec = s.dec;
   Object.assign(anim, { numVertices: dec.numVertices, numFrames: dec.numFrames, frameRate: dec.frameRate });
   anim.frame = Math.min(Math.max(0, anim.frame), anim.numFrames - 1);
+  const t0 = performance.now();
   const first = dec.reconstructFrame(anim.frame);
   state.frameReconstructedMs = performance.now();
-  state.basisMs = dec.basisSeconds * 1000;
+  state.frameReconstructionMs = state.frameReconstructedMs - t0;
   anim.triangles = dec.triangles();
   buildMesh(first, anim.triangles, dec.box());
   anim.positions = first.positions;
