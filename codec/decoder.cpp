@@ -439,10 +439,14 @@ void ProgressiveDecoder::State::update_positions() {
   if (positions.empty()) {
     // Huge pages for the ~10 MB of a typical animation (see common/fresh_memory.h). Reserving
     // 2 MiB more than is used lets the last huge page lie wholly inside the allocation, so only
-    // the part before the first 2 MiB boundary is faulted in small pages.
+    // the part before the first 2 MiB boundary is faulted in small pages. Below 2 MiB no huge
+    // page fits, and the slack would only cost every small decode a 2 MiB mapping.
     const size_t count = size_t(header.num_frames) * header.num_vertices * 3;
-    positions.reserve(count + (size_t(2) << 20) / sizeof(float));
-    advise_huge_pages(positions.data(), positions.capacity() * sizeof(float));
+    constexpr size_t kHugePage = size_t(2) << 20;
+    if (count * sizeof(float) >= kHugePage) {
+      positions.reserve(count + kHugePage / sizeof(float));
+      advise_huge_pages(positions.data(), positions.capacity() * sizeof(float));
+    }
     positions.resize(count);
     std::fill(segment_dirty.begin(), segment_dirty.end(), true);
   }
