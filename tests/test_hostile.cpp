@@ -38,6 +38,7 @@
 #include "common/thread_pool.h"
 #include "common/zstd.h"
 #include "tests/gltf_fixtures.h"
+#include "tests/grid_fixture.h"
 
 namespace fs = std::filesystem;
 using namespace mocast;
@@ -355,36 +356,12 @@ TEST_CASE("hostile: out of memory is exit 2 with a message, not SIGABRT", "[host
 
 namespace {
 
-// A side x side grid whose height field moves over `frames` frames.
-Animation grid(uint32_t side, uint32_t frames) {
-  Animation a;
-  a.name = "grid";
-  a.source_format = "sample";
-  a.num_vertices = side * side;
-  a.num_frames = frames;
-  a.allocate_positions();
-  for (uint32_t f = 0; f < frames; ++f)
-    for (uint32_t y = 0; y < side; ++y)
-      for (uint32_t x = 0; x < side; ++x) {
-        float* p = a.frame(f) + size_t(y * side + x) * 3;
-        p[0] = float(x);
-        p[1] = float(y);
-        p[2] = 0.5f * std::sin(0.3f * float(x) + 0.5f * float(f)) * std::cos(0.2f * float(y));
-      }
-  for (uint32_t y = 0; y + 1 < side; ++y)
-    for (uint32_t x = 0; x + 1 < side; ++x) {
-      const uint32_t v = y * side + x;
-      a.triangles.insert(a.triangles.end(), {v, v + 1, v + side, v + 1, v + side + 1, v + side});
-    }
-  return a;
-}
-
 std::vector<uint8_t> encode_grid(uint32_t side, uint32_t frames, uint32_t max_segment = 256, int segments = 0) {
   EncodeOptions o;
   o.analysis.max_segment_size = max_segment;
   o.analysis.segments = segments;
   o.analysis.clusters = 1;
-  auto encoded = encode_animation(grid(side, frames), o);
+  auto encoded = encode_animation(test::wave_grid(side, frames), o);
   REQUIRE(encoded.ok());
   return *encoded;
 }
