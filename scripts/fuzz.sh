@@ -41,10 +41,15 @@ parallel=${PARALLEL:-1}
 command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ not found (apt-get install clang libclang-rt-14-dev)" >&2; exit 2; }
 
 mkdir -p "$build_dir"
+# The ignorelist is used under a name holding its hash: ccache does not hash the file a flag
+# names, so an edited ignorelist under the same name would give objects instrumented by the
+# old one (a -D with the hash is not enough either: ccache's preprocessor mode drops -D).
+ignorelist=$(realpath "$build_dir")/coverage-ignorelist-$(sha256sum tests/fuzz/coverage-ignorelist.txt | cut -c1-16).txt
+cp tests/fuzz/coverage-ignorelist.txt "$ignorelist"
 cmake -S . -B "$build_dir" \
   -DCMAKE_CXX_COMPILER=clang++ \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link -fno-sanitize-recover=all -fsanitize-coverage-ignorelist=$PWD/tests/fuzz/coverage-ignorelist.txt" \
+  -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link -fno-sanitize-recover=all -fsanitize-coverage-ignorelist=$ignorelist" \
   -DMOCAST_SANITIZE=ON -DMOCAST_BUILD_FUZZERS=ON \
   -DMOCAST_BUILD_TESTS=OFF -DMOCAST_BUILD_BENCH=OFF -DMOCAST_BUILD_SERVER=ON -DMOCAST_BUILD_VIEWER=OFF \
   >"$build_dir/configure.log" 2>&1 || { cat "$build_dir/configure.log" >&2; exit 2; }

@@ -137,15 +137,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const uint32_t hash = fnv1a(data, size);
   // decode_file() is open() plus add_chunk() until the bytes end, stopping at the first error;
   // when it succeeded, the progressive loop (which does the same) must agree bit for bit.
-  // One input in four goes through it too (chosen by the hash, so a finding reproduces): each
-  // decode costs a basis rebuild, and the two paths share everything but the loop.
-  if ((hash & 3) == 1) {
+  // One opened input in four goes through it too (chosen by the hash, so a finding
+  // reproduces): each decode costs a basis rebuild, and the two paths share everything but the
+  // loop. An input open() refused is not decoded again: decode_file() begins with the same
+  // open() on the same bytes, so it can only fail too.
+  if (opened && (hash & 3) == 1) {
     const std::vector<uint8_t> file(data, data + size);
     mocast::DecodeLimits limits;
     limits.options.pool = &pool();
     auto first = mocast::decode_file(file, limits);
     if (first.ok()) check_shape(*first);
-    if (first.ok() && !opened) fail("decode_file succeeded but open() failed on the same bytes");
     if (first.ok() && !same(*first, second)) fail("two decodes of the same bytes differ");
   }
   if (opened && (hash & 3) == 0) {

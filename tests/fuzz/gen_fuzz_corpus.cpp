@@ -12,14 +12,16 @@
 // by its reader first.
 //
 // Inputs are kept small so that one decode is fast under ASan + UBSan (where Eigen runs some
-// 30 times slower than in a release build): grids of 6 x 6 and 12 x 12 vertices whose motion
-// changes half way (two kinds of frames for the temporal clustering). The built-in sample
-// (about 2900 vertices at its smallest) decodes in ~0.3 s under the sanitizers even cut to 8
-// frames, so it is a seed only with MOCAST_FUZZ_SAMPLE=1: a corpus holding it fuzzes at a few
-// runs a second. The encoder variants below give seeds whose sections differ by type: several
-// clusters and segments (MAPS), many CHNK sections, no VORD, a coarse RDTB.
+// 30 times slower than in a release build): tests/grid_fixture.h's grid, 6 x 6 over 6 frames
+// and 5 x 5 over 10, whose motion changes half way (two kinds of frames for the temporal
+// clustering), in segments of at most 16 vertices; every seed is at most ~1.2 KB. An 8 x 8 grid
+// beside them reached no more edges (cov 2759 against 2758 in 20,000 runs) at 1.4 times the
+// CPU per run. The built-in sample (about 2900 vertices at its smallest) decodes in ~0.3 s
+// under the sanitizers even cut to 8 frames, so it is a seed only with MOCAST_FUZZ_SAMPLE=1: a
+// corpus holding it fuzzes at a few runs a second. The encoder variants below give seeds whose
+// sections differ by type: several clusters and segments (MAPS), many CHNK sections, no VORD,
+// a coarse RDTB.
 #include <algorithm>
-#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -36,37 +38,13 @@
 #include "common/io.h"
 #include "common/sample.h"
 #include "tests/gltf_fixtures.h"
+#include "tests/grid_fixture.h"
 #ifdef MOCAST_HAVE_PROTO
 #include "proto/framing.h"
 #include "proto/mocast.pb.h"
 #endif
 
 namespace {
-
-mocast::Animation grid_wave(uint32_t side, uint32_t frames) {
-  mocast::Animation a;
-  a.name = "grid";
-  a.source_format = "sample";
-  a.num_vertices = side * side;
-  a.num_frames = frames;
-  a.allocate_positions();
-  for (uint32_t f = 0; f < frames; ++f)
-    for (uint32_t y = 0; y < side; ++y)
-      for (uint32_t x = 0; x < side; ++x) {
-        float* p = a.frame(f) + size_t(y * side + x) * 3;
-        p[0] = float(x);
-        p[1] = float(y);
-        // A travelling wave, then (second half) a slower one across the other axis.
-        p[2] = f < frames / 2 ? 0.5f * std::sin(0.9f * float(x) + 0.6f * float(f)) * std::cos(0.4f * float(y))
-                              : 0.3f * std::sin(0.5f * float(y) - 0.3f * float(f));
-      }
-  for (uint32_t y = 0; y + 1 < side; ++y)
-    for (uint32_t x = 0; x + 1 < side; ++x) {
-      const uint32_t v = y * side + x;
-      a.triangles.insert(a.triangles.end(), {v, v + 1, v + side, v + 1, v + side + 1, v + side});
-    }
-  return a;
-}
 
 bool write(const std::filesystem::path& path, const std::vector<uint8_t>& bytes) {
   std::ofstream out(path, std::ios::binary);
@@ -254,8 +232,8 @@ int main(int argc, char** argv) {
   so.idle_frames = 2;
   so.walk_again_frames = 2;
   so.gait_period = 4;
-  std::vector<std::pair<std::string, mocast::Animation>> animations = {{"grid", grid_wave(6, 6)},
-                                                                      {"grid12", grid_wave(12, 12)}};
+  std::vector<std::pair<std::string, mocast::Animation>> animations = {{"grid", mocast::test::wave_grid(6, 6)},
+                                                                      {"grid5", mocast::test::wave_grid(5, 10)}};
   const char* with_sample = std::getenv("MOCAST_FUZZ_SAMPLE");
   if (with_sample && std::string(with_sample) == "1") animations.push_back({"sample", mocast::make_sample_animation(so)});
 
@@ -267,8 +245,10 @@ int main(int argc, char** argv) {
   };
   std::vector<Variant> variants;
   {
+    // Segments of at most 16 vertices (the analysis' default minimum): every decode rebuilds every
+    // segment's basis with a dense eigensolve, cubic in the segment's size.
     mocast::EncodeOptions o;
-    o.analysis.max_segment_size = 32;
+    o.analysis.max_segment_size = 16;
     variants.push_back({"default", o});
     o.analysis.clusters = 2;
     o.analysis.segments = 3;
@@ -311,7 +291,7 @@ int main(int argc, char** argv) {
   };
   for (const auto& [name, bytes] : soups) written += write(conn_dir / (name + ".soup"), bytes);
   if (argc == 4) {
-    const int reader_seeds = write_reader_seeds(argv[3], grid_wave(6, 6));
+    const int reader_seeds = write_reader_seeds(argv[3], mocast::test::wave_grid(6, 6));
     if (reader_seeds < 0) return 2;
     written += reader_seeds;
   }
