@@ -15,6 +15,10 @@ const params = new URLSearchParams(location.search);
 const $ = (id) => document.getElementById(id);
 const sleepMs = (ms) => new Promise((r) => setTimeout(r, ms));
 
+// Set when the picture changed (frame, positions, colours, camera, size): the animation loop
+// renders only then, not every animation frame (SwiftShader's frames cost a core).
+let needsRender = true;
+
 const state = {
   phase: 'loading',
   log: [],            // per payload: chunk, bytes, bpvf, kgReported, kgTrue, ms (since page start)
@@ -88,6 +92,7 @@ const scene = new THREE.Scene();
 scene.background = new THREE.Color(0x202428);
 const camera = new THREE.PerspectiveCamera(35, 1, 0.01, 1000);
 const controls = new OrbitControls(camera, canvas);
+controls.addEventListener('change', () => { needsRender = true; });
 // Sized now, before the shaders are sent off: resized later, the drawing buffer would be
 // reallocated in the first animation frame, which waits for the GPU process's compile.
 resize();
@@ -118,6 +123,7 @@ const anim = {
 function resize() {
   const w = canvas.clientWidth, h = canvas.clientHeight;
   if (canvas.width !== w || canvas.height !== h) {
+    needsRender = true;
     renderer.setSize(w, h, false);
     camera.aspect = w / Math.max(1, h);
     // The panel covers the left 250 pixels: the picture's centre moves right by half of that.
@@ -205,6 +211,7 @@ function buildMesh(rec, triangles, box) {
   camera.far = size * 20;
   camera.updateProjectionMatrix();
   controls.update();
+  needsRender = true;
 }
 
 function updateColors() {
@@ -216,6 +223,7 @@ function updateColors() {
     material.needsUpdate = true;
   }
   anim.shownCluster = -1;
+  needsRender = true;
 }
 
 // Area-weighted vertex normals, as BufferGeometry.computeVertexNormals() gives them, in one
@@ -257,6 +265,7 @@ function drawFrame() {
     normal.needsUpdate = true;
     anim.shownFrame = f;
     anim.shownVersion = anim.version;
+    needsRender = true;
   }
   if (anim.colorMode !== 'shaded' && anim.colors && anim.session) {
     const cluster = anim.session.clusterOfFrame(f);
@@ -266,10 +275,17 @@ function drawFrame() {
       col.array.set(anim.colors.rgb.subarray(cluster * n3, (cluster + 1) * n3));
       col.needsUpdate = true;
       anim.shownCluster = cluster;
+      needsRender = true;
     }
   }
-  $('s-frame').textContent = `${f + 1} / ${anim.numFrames}${anim.paused ? ' (paused)' : ''}`;
-  $('s-up').textContent = `+${anim.up.toUpperCase()}`;
+  setText('s-frame', `${f + 1} / ${anim.numFrames}${anim.paused ? ' (paused)' : ''}`);
+  setText('s-up', `+${anim.up.toUpperCase()}`);
+}
+
+// Writes an element's text only when it changes (drawFrame runs every animation frame).
+function setText(id, text) {
+  const e = $(id);
+  if (e.textContent !== text) e.textContent = text;
 }
 
 let last = performance.now();
@@ -285,7 +301,10 @@ function tick(t) {
   controls.update();
   // Nothing is drawn before the mesh: the page's background is the scene's colour, and
   // SwiftShader's frames cost the CPU the decoder needs.
-  if (mesh) renderer.render(scene, camera);
+  if (mesh && needsRender) {
+    renderer.render(scene, camera);
+    needsRender = false;
+  }
   requestAnimationFrame(tick);
 }
 requestAnimationFrame(tick);
