@@ -1,6 +1,7 @@
 // The mocast web viewer: ?src=URL of a .mocast file (any web server with byte ranges).
 // Optional: &target=KG %, &cap=Mbit/s, &k1=, &k2=, &color=shaded|segment|class,
-// &frame=f (pause at frame f), &ref=URL of the original as a .pc2 (the page then also shows
+// &frame=f (pause at frame f), &aa=on|off (multisampling; default: off on a software
+// rasteriser, on with a GPU), &ref=URL of the original as a .pc2 (the page then also shows
 // the true KG of every prefix). The coarse animation plays as soon as the base packet is
 // decoded and is refined in place as chunks arrive; playback never restarts.
 //
@@ -18,6 +19,10 @@ const sleepMs = (ms) => new Promise((r) => setTimeout(r, ms));
 // Set when the picture changed (frame, positions, colours, camera, size): the animation loop
 // renders only then, not every animation frame (SwiftShader's frames cost a core).
 let needsRender = true;
+function render() {
+  renderer.render(scene, camera);
+  needsRender = false;
+}
 
 const state = {
   phase: 'loading',
@@ -69,6 +74,7 @@ if (globalThis.mocastPrefetch) await Promise.race([globalThis.mocastPrefetch.bas
 // gets no multisampling: there 4x MSAA made each frame cost 3-4 times as much and held the first
 // picture back by 100-300 ms on the GPU process after render() returned. A GPU gets it (on a
 // fresh canvas: a canvas keeps the attributes of its first context).
+// &aa=on|off overrides the choice.
 function createContext() {
   const attributes = { alpha: true, depth: true, stencil: false, premultipliedAlpha: true, preserveDrawingBuffer: true };
   const probe = $('view');
@@ -76,7 +82,8 @@ function createContext() {
   if (!gl) return { canvas: probe, context: undefined };  // three.js reports it
   const info = gl.getExtension('WEBGL_debug_renderer_info');
   const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
-  if (/swiftshader|llvmpipe|softpipe|software/i.test(name)) return { canvas: probe, context: gl };
+  const software = /swiftshader|llvmpipe|softpipe|software/i.test(name);
+  if (params.get('aa') === 'off' || (software && params.get('aa') !== 'on')) return { canvas: probe, context: gl };
   const fresh = probe.cloneNode(false);
   probe.replaceWith(fresh);
   return { canvas: fresh, context: fresh.getContext('webgl2', { ...attributes, antialias: true }) || undefined };
@@ -302,8 +309,7 @@ function tick(t) {
   // Nothing is drawn before the mesh: the page's background is the scene's colour, and
   // SwiftShader's frames cost the CPU the decoder needs.
   if (mesh && needsRender) {
-    renderer.render(scene, camera);
-    needsRender = false;
+    render();
   }
   requestAnimationFrame(tick);
 }
@@ -368,7 +374,7 @@ function showFirstFrame(s) {
   anim.version++;
   refreshColors();
   drawFrame();
-  renderer.render(scene, camera);
+  render();
   state.firstFrameMs = performance.now();
   state.firstFrame = anim.frame;
   watchGpu((ms) => { state.firstFrameGpuMs = ms; });
@@ -419,7 +425,7 @@ function onPayload(c) {
                    kgTrue, ms: performance.now(), k1: stream.k1, k2: stream.k2 });
   if (c === 0) {
     drawFrame();
-    renderer.render(scene, camera);
+    render();
     state.allFramesMs = performance.now();
     if (state.firstFrame === null) state.firstFrameMs = state.allFramesMs;
     setPhase('base shown');
@@ -539,7 +545,7 @@ async function exportGlb() {
 // Mean absolute difference per channel (0..255) between two RGBA captures, and the fraction
 // of pixels that differ from the background by more than 8 (non-blank check).
 function capture() {
-  renderer.render(scene, camera);
+  render();
   const gl = renderer.getContext();
   const w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
   const px = new Uint8Array(w * h * 4);
@@ -557,9 +563,9 @@ window.mocastViewer = {
     return new GLTFLoader().parseAsync(buffer, '');
   },
   get frames() { return anim.numFrames; },
-  setFrame(f) { anim.paused = true; anim.frame = f; drawFrame(); renderer.render(scene, camera); },
+  setFrame(f) { anim.paused = true; anim.frame = f; drawFrame(); render(); },
   // Replaces the shown positions (e.g. a native decode, for a reference picture).
-  showPositions(positions) { anim.positions = positions; anim.version++; drawFrame(); renderer.render(scene, camera); },
+  showPositions(positions) { anim.positions = positions; anim.version++; drawFrame(); render(); },
   positions() { return anim.positions; },
   // The frame the page reconstructed alone and drew first (state.firstFrame).
   firstFramePositions() { return firstFramePositions; },

@@ -142,6 +142,8 @@ try {
     for (let i = 0; i < n3; ++i) if (Object.is(one[i], all[at + i]) === false) ++differing;
     return { frame: s.firstFrame, firstMs: s.firstFrameMs, allMs: s.allFramesMs, n3, total: all.length, differing };
   });
+  const defaultAa = await page.evaluate(() => window.mocastViewer.state.antialias);
+  check(defaultAa === false, 'SwiftShader: no multisampling by default', `antialias ${defaultAa}`);
   check(first.frame === frame && first.firstMs < first.allMs,
         'the first frame is drawn before the rest of the base animation is reconstructed',
         `frame ${first.frame} drawn at ${first.firstMs?.toFixed(0)} ms, all frames at ${first.allMs?.toFixed(0)} ms`);
@@ -248,6 +250,16 @@ try {
   check(seconds >= minSeconds, 'the 1 Mbit/s cap paces the transfer',
         `${last.wireBytes} bytes on the wire in ${seconds.toFixed(2)} s (at least ${minSeconds.toFixed(2)} s)`);
   check(last.bytes < info.bytes, 'k1/k2 receives fewer bytes than the file', `${last.bytes} of ${info.bytes} bytes`);
+
+  // Multisampling: off by default on SwiftShader (this browser), on with &aa=on, which takes
+  // the path a GPU takes (a fresh canvas with a multisampled context) and still draws.
+  await page.goto(`${base}index.html?src=sample.mocast&target=1000&aa=on`);
+  phase = await waitPhase(['stopped', 'error']);
+  const aa = await page.evaluate(() => ({ on: window.mocastViewer.state.antialias, canvases: document.querySelectorAll('canvas').length,
+                                          picture: window.mocastViewer.capture('aa') }));
+  check(phase === 'stopped' && aa.on === true && aa.canvases === 1 && aa.picture.nonBackground > 0.005,
+        '&aa=on: multisampled on a fresh canvas, and drawn',
+        `${phase}, antialias ${aa.on}, ${aa.canvases} canvas, ${(aa.picture.nonBackground * 100).toFixed(1)} % of the pixels`);
 
   // The stream does not wait for the decoder: with the .wasm held back 1.5 s, the base
   // packet's range was requested (by index.html's first script) and in before it had loaded.
