@@ -195,15 +195,16 @@ function upAxisOfMesh(p, n) {
 }
 
 // Builds the mesh from the first frame reconstructed and frames the camera on the box of the
-// whole animation that the stream declares (box: min x, y, z, max x, y, z).
-function buildMesh(rec, triangles, box) {
+// whole animation that the stream declares (box: min x, y, z, max x, y, z). The up axis comes
+// from frame 0's positions (frame0; rec's own when it starts with frame 0).
+function buildMesh(rec, triangles, box, frame0 = rec.positions) {
   const geometry = new THREE.BufferGeometry();
   geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(rec.numVertices * 3), 3));
   geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(rec.numVertices * 3), 3));
   geometry.setAttribute('color', new THREE.BufferAttribute(new Float32Array(rec.numVertices * 3).fill(1), 3));
   geometry.setIndex(new THREE.BufferAttribute(triangles, 1));
   mesh = new THREE.Mesh(geometry, material);
-  anim.up = upAxisOfMesh(rec.positions, rec.numVertices);
+  anim.up = upAxisOfMesh(frame0, rec.numVertices);
   if (anim.up === 'z') mesh.rotation.x = -Math.PI / 2;
   mesh.frustumCulled = false;
   scene.add(mesh);
@@ -367,7 +368,8 @@ function showFirstFrame(s) {
   state.frameReconstructedMs = performance.now();
   state.frameReconstructionMs = state.frameReconstructedMs - t0;
   anim.triangles = dec.triangles();
-  buildMesh(first, anim.triangles, dec.box());
+  // (mocast-view's up-axis rule looks at frame 0: reconstructed too when another is shown.)
+  buildMesh(first, anim.triangles, dec.box(), anim.frame === 0 ? first.positions : dec.reconstructFrame(0).positions);
   anim.positions = first.positions;
   anim.onlyFrame = anim.frame;
   anim.session = dec;
