@@ -66,22 +66,13 @@ uint32_t get_symbol(RangeDecoder& rc, int prev1, int prev2) {
 }
 
 // Elias gamma of value + 1: adaptive unary length, direct mantissa bits.
-void put_uint(RangeEncoder& rc, IntKind kind, uint32_t value) {
-  const uint64_t v = uint64_t(value) + 1;
-  const int bits = int(std::bit_width(v));  // 1..33
-  for (int i = 1; i < bits; ++i) rc.put_bit(1, kIntBase + kind * 33 + i - 1);
-  if (bits < 33) rc.put_bit(0, kIntBase + kind * 33 + bits - 1);
-  for (int i = bits - 2; i >= 0; --i) rc.put_direct_bits(uint32_t(v >> i) & 1u, 1);
-}
+void put_uint(RangeEncoder& rc, IntKind kind, uint32_t value) { put_elias_gamma(rc, value, kIntBase + kind * 33); }
 
 // Returns false on a value that does not fit 32 bits (only in corrupt streams).
 bool get_uint(RangeDecoder& rc, IntKind kind, uint32_t* value) {
-  int bits = 1;
-  while (bits < 33 && rc.get_bit(kIntBase + kind * 33 + bits - 1)) ++bits;
-  uint64_t v = 1;
-  for (int i = 0; i < bits - 1; ++i) v = (v << 1) | rc.get_direct_bits(1);
-  if (v - 1 > 0xFFFFFFFFu) return false;
-  *value = uint32_t(v - 1);
+  const uint64_t v = get_elias_gamma(rc, kIntBase + kind * 33);
+  if (v > 0xFFFFFFFFu) return false;
+  *value = uint32_t(v);
   return true;
 }
 

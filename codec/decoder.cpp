@@ -108,15 +108,8 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
   s->rd_table = std::move(description.rd_table);
   s->units = s->layout.units();
   const StreamHeader& h = s->header;
-
-  const SectionEntry& conn = *s->index.find(kSectionConnectivity);
-  MOCAST_ASSIGN_OR_RETURN(DecodedConnectivity decoded,
-                          decode_connectivity(section_data(data, conn), size_t(conn.length), h.num_vertices,
-                                              h.num_triangles));
-  if (decoded.num_vertices != h.num_vertices || decoded.triangles.size() != size_t(h.num_triangles) * 3) {
-    return make_error(ErrorCode::kCorrupt, "CONN does not match the vertex and triangle counts of META");
-  }
-  s->coded_triangles = std::move(decoded.triangles);
+  s->coded_triangles = std::move(description.coded_triangles);
+  s->adjacency = std::move(description.adjacency);
 
   if (h.has_vertex_order && options.restore_vertex_order) {
     const SectionEntry* order = s->index.find(kSectionVertexOrder);
@@ -124,7 +117,7 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
       return make_error(ErrorCode::kCorrupt, "META announces a vertex order but the base has no VORD");
     }
     MOCAST_ASSIGN_OR_RETURN(s->new_to_old, read_vertex_order(section_data(data, *order), size_t(order->length),
-                                                             s->coded_triangles, h.num_vertices));
+                                                             s->coded_triangles, s->adjacency));
   }
   s->output_triangles = s->coded_triangles;
   if (!s->new_to_old.empty()) {
@@ -135,7 +128,6 @@ Status ProgressiveDecoder::open(const uint8_t* data, size_t size, const DecoderO
   // GFT bases: one per distinct vertex set (clusters often share segments). Helper threads
   // start on them now; SPIHT decoding needs none, so the calling thread decodes the chunks
   // meanwhile and joins in on the bases at the first reconstruct().
-  s->adjacency = build_vertex_adjacency(h.num_vertices, s->coded_triangles);
   if (options.pool) {
     s->pool = options.pool;
   } else {

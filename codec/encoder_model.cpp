@@ -182,7 +182,7 @@ Status prepare(const Animation& anim, const EncodeOptions& options, Prepared& p)
     for (uint32_t v = 0; v < n_all; ++v) std::copy(src + size_t(p.new_to_old[v]) * 3, src + size_t(p.new_to_old[v]) * 3 + 3, dst + size_t(v) * 3);
   }
   p.adjacency = build_vertex_adjacency(n_all, p.coded.triangles);
-  if (options.store_vertex_order) p.vertex_order = write_vertex_order(p.new_to_old, p.coded.triangles);
+  if (options.store_vertex_order) p.vertex_order = write_vertex_order(p.new_to_old, p.coded.triangles, p.adjacency);
   // ||B - E(B)||^2, the KG error's denominator.
   for (uint32_t f = 0; f < anim.num_frames; ++f) {
     double centroid[3] = {0, 0, 0};
@@ -203,6 +203,7 @@ void transform(const Prepared& p, const EncodeOptions& options, Transformed& t, 
   t.vertex_order = p.vertex_order;
   t.signal_energy = p.signal_energy;
   t.pool = p.pool.get();
+  t.adjacency = &p.adjacency;
   t.analysis.cluster_of_frame = p.analysis.cluster_of_frame;
   t.analysis.clusters = p.analysis.clusters;
   t.analysis.times = p.analysis.times;

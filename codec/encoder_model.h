@@ -49,6 +49,7 @@ struct Transformed {
   std::vector<std::vector<double>> rank_weights;  // per cluster: temporal_weights
   double signal_energy = 0;                  // ||B - E(B)||^2 for the KG error
   ThreadPool* pool = nullptr;                // the encoder's
+  const VertexAdjacency* adjacency = nullptr;  // the Prepared one (MAPS is coded against it)
 };
 
 // What neither the step nor the segmentation changes, computed once for every candidate:

@@ -9,10 +9,10 @@ namespace mocast {
 
 // "MOCAST\r\n": the \r\n catches text-mode transfers that mangle line endings.
 inline constexpr uint8_t kContainerMagic[8] = {'M', 'O', 'C', 'A', 'S', 'T', '\r', '\n'};
-inline constexpr uint16_t kFormatMajor = 4;  // a decoder refuses a newer major
+inline constexpr uint16_t kFormatMajor = 5;  // a decoder refuses a newer major
 inline constexpr uint16_t kFormatMinor = 0;  // a newer minor only adds ignorable sections
 
-// "4.0"
+// "5.0"
 std::string format_version_string();
 
 }  // namespace mocast

@@ -27,8 +27,18 @@ StatusOr<StreamDescription> describe_stream(const uint8_t* data, size_t size) {
     return make_error(ErrorCode::kCorrupt, "META declares " + std::to_string(h.chunk_count) + " chunks, index has " +
                                                std::to_string(d.index.chunk_sections.size()));
   }
+  const SectionEntry& conn = *d.index.find(kSectionConnectivity);
+  MOCAST_ASSIGN_OR_RETURN(DecodedConnectivity decoded,
+                          decode_connectivity(section_data(data, conn), size_t(conn.length), h.num_vertices,
+                                              h.num_triangles));
+  if (decoded.num_vertices != h.num_vertices || decoded.triangles.size() != size_t(h.num_triangles) * 3) {
+    return make_error(ErrorCode::kCorrupt, "CONN does not match the vertex and triangle counts of META");
+  }
+  d.coded_triangles = std::move(decoded.triangles);
+  d.adjacency = build_vertex_adjacency(h.num_vertices, d.coded_triangles);
   const SectionEntry& maps_entry = *d.index.find(kSectionMaps);
-  MOCAST_ASSIGN_OR_RETURN(StreamMaps maps, read_maps(section_data(data, maps_entry), size_t(maps_entry.length), h));
+  MOCAST_ASSIGN_OR_RETURN(StreamMaps maps, read_maps(section_data(data, maps_entry), size_t(maps_entry.length), h,
+                                                     d.adjacency));
   d.layout = make_stream_layout(h.num_vertices, maps);
   if (maps.block_top_plane.size() != d.layout.blocks.size()) {
     return make_error(ErrorCode::kCorrupt, "MAPS has " + std::to_string(maps.block_top_plane.size()) +

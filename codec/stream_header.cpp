@@ -1,11 +1,14 @@
 #include "codec/stream_header.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
+#include <cstdlib>
+#include <string>
 
 #include "codec/container.h"
+#include "common/bitio.h"
 #include "common/bytes.h"
-#include "common/zstd.h"
 
 namespace mocast {
 
@@ -83,119 +86,195 @@ StatusOr<StreamHeader> read_meta(const uint8_t* data, size_t size) {
 
 namespace {
 
-// Block planes are written as differences to the same block of the previous mode (the
-// reference block), which they follow closely; mode 0 blocks as they are.
-int reference_plane(const StreamLayout& layout, const std::vector<int8_t>& planes, uint32_t b) {
-  const int64_t reference = reference_block(layout, b);
-  return reference >= 0 ? planes[size_t(reference)] : 0;
+// MAPS is one range-coded stream (common/bitio.h), written and read by the same code
+// (code_maps below, with a writing or a reading Io), so both sides make the same decisions in
+// the same contexts. codec/FORMAT.md "MAPS" lists them.
+namespace maps_context {
+constexpr int kGamma = kEliasGammaLengthContexts + kEliasGammaMantissaContexts;  // one integer kind
+constexpr int kFrameSame = 0;                            // cluster of frame f == that of f - 1
+constexpr int kFrameCluster = kFrameSame + 1;            // gamma
+constexpr int kLabelCandidate = kFrameCluster + kGamma;  // + 3 * (distinct labels - 1) + position (both < 3)
+constexpr int kLabelNew = kLabelCandidate + 9;           // + (any decoded neighbour ? 1 : 0)
+constexpr int kLabelValue = kLabelNew + 2;               // gamma
+constexpr int kGroup = kLabelValue + kGamma;             // gamma
+constexpr int kClass = kGroup + kGamma;                  // + 0 "not drastic", + 1 "steady"
+constexpr int kModeCount = kClass + 2;                   // gamma
+constexpr int kScaleSign = kModeCount + kGamma;
+constexpr int kScaleFirst = kScaleSign + 1;              // gamma
+constexpr int kScaleDrop = kScaleFirst + kGamma;         // gamma
+constexpr int kPlaneChanged = kScaleDrop + kGamma;       // + 4 * spatial + 2 * has_reference + previous_changed
+constexpr int kPlaneSign = kPlaneChanged + 8;            // + 2 * spatial + has_reference
+constexpr int kPlaneMagnitude = kPlaneSign + 4;          // + kGamma * spatial
+constexpr int kCount = kPlaneMagnitude + 2 * kGamma;
+static_assert(kCount == 563, "the context numbers are part of the format (codec/FORMAT.md, MAPS)");
+}  // namespace maps_context
+
+// Both Io types: `bool bit(bool value, int context)` and `uint64_t gamma(uint64_t value, int
+// contexts)` return the decision (the writer codes `value`, the reader ignores it), `bool
+// ended()` says the reader ran out of bytes.
+class MapsWriter {
+ public:
+  static constexpr bool kReading = false;
+  bool bit(bool value, int context) {
+    rc_.put_bit(value ? 1u : 0u, context);
+    return value;
+  }
+  uint64_t gamma(uint64_t value, int contexts) {
+    put_elias_gamma(rc_, uint32_t(value), contexts, contexts + kEliasGammaLengthContexts);
+    return value;
+  }
+  bool ended() const { return false; }
+  std::vector<uint8_t> finish() { return rc_.finish(); }
+
+ private:
+  RangeEncoder rc_{maps_context::kCount};
+};
+
+class MapsReader {
+ public:
+  static constexpr bool kReading = true;
+  MapsReader(const uint8_t* data, size_t size) : rc_(data, size, maps_context::kCount) {}
+  bool bit(bool, int context) { return rc_.get_bit(context) != 0; }
+  uint64_t gamma(uint64_t, int contexts) { return get_elias_gamma(rc_, contexts, contexts + kEliasGammaLengthContexts); }
+  bool ended() const { return rc_.exhausted(); }
+
+ private:
+  RangeDecoder rc_;
+};
+
+Status maps_error(const std::string& what) { return make_error(ErrorCode::kCorrupt, "MAPS: " + what); }
+
+template <class Io>
+Status read_bounded(Io& io, uint64_t value, int contexts, uint64_t max, const char* what, uint64_t& out) {
+  out = io.gamma(value, contexts);
+  if (io.ended()) return maps_error("the section ends early");
+  if (out > max) return maps_error(std::string(what) + " " + std::to_string(out) + " (at most " + std::to_string(max) + ")");
+  return Status::ok_status();
 }
 
-}  // namespace
-
-std::vector<uint8_t> write_maps(const StreamMaps& maps) {
-  ByteWriter w;
-  for (uint32_t c : maps.cluster_of_frame) w.varint(c);
-  for (const auto& labels : maps.labels) {
-    // Labels of consecutive vertices (in traversal order) repeat: code run lengths.
-    for (size_t v = 0; v < labels.size();) {
-      size_t run = 1;
-      while (v + run < labels.size() && labels[v + run] == labels[v]) ++run;
-      w.varint(labels[v]);
-      w.varint(run - 1);
-      v += run;
+// The segment labels of one cluster, coded against the mesh. Vertex i's decoded neighbours
+// (adjacent vertices j < i) propose their labels, most frequent first (ties: smaller label);
+// a miss is either the next new label (labels count up in order of first appearance, as the
+// encoder numbers them: by smallest vertex) or the label itself.
+template <class Io>
+Status code_labels(Io& io, const VertexAdjacency& adj, std::vector<uint32_t>& labels) {
+  using namespace maps_context;
+  const uint32_t n = adj.num_vertices();
+  uint32_t next_new = 0;
+  std::vector<std::pair<uint32_t, uint32_t>> votes;  // (label, count)
+  for (uint32_t i = 0; i < n; ++i) {
+    votes.clear();
+    for (const uint32_t* j = adj.begin(i); j != adj.end(i) && *j < i; ++j) {
+      auto it = std::find_if(votes.begin(), votes.end(), [&](const auto& v) { return v.first == labels[*j]; });
+      if (it == votes.end()) votes.emplace_back(labels[*j], 1);
+      else ++it->second;
     }
-  }
-  for (const auto& groups : maps.group_of_segment) {
-    for (uint32_t g : groups) w.varint(g);
-  }
-  for (size_t g = 0; g < maps.group_classes.size(); ++g) {
-    w.u8(uint8_t(maps.group_classes[g]));
-    const std::vector<int32_t>& codes = maps.scale_codes[g];
-    w.varint(codes.size());
-    for (size_t j = 0; j < codes.size(); ++j) {
-      if (j == 0) {
-        w.svarint(codes[0]);
+    std::sort(votes.begin(), votes.end(), [](const auto& x, const auto& y) {
+      return x.second != y.second ? x.second > y.second : x.first < y.first;
+    });
+    const int distinct = int(std::min<size_t>(votes.size(), 3));
+    bool found = false;
+    for (int k = 0; k < distinct && !found; ++k) {
+      found = io.bit(labels[i] == votes[size_t(k)].first, kLabelCandidate + 3 * (distinct - 1) + k);
+      if (found) labels[i] = votes[size_t(k)].first;
+    }
+    if (!found) {
+      if (io.bit(labels[i] == next_new, kLabelNew + (votes.empty() ? 0 : 1))) {
+        labels[i] = next_new;
       } else {
-        w.varint(uint64_t(codes[j - 1] - codes[j]));  // modes come in decreasing scale
+        uint64_t label = 0;
+        MOCAST_RETURN_IF_ERROR(read_bounded(io, labels[i], kLabelValue, n - 1, "segment label", label));
+        labels[i] = uint32_t(label);
       }
     }
+    if (io.ended()) return maps_error("the section ends early");
+    next_new = std::max(next_new, labels[i] + 1);
   }
-  const uint32_t num_vertices = maps.labels.empty() ? 0 : uint32_t(maps.labels[0].size());
-  const StreamLayout layout = make_stream_layout(num_vertices, maps);
-  w.varint(maps.block_top_plane.size());
-  for (uint32_t b = 0; b < maps.block_top_plane.size(); ++b) {
-    w.svarint(maps.block_top_plane[b] - reference_plane(layout, maps.block_top_plane, b));
-  }
-  const std::vector<uint8_t>& raw = w.data();
-  ByteWriter out;
-  out.varint(raw.size());
-  zstd_compress_append(raw.data(), raw.size(), 19, out.data());
-  return out.take();
+  return Status::ok_status();
 }
 
-StatusOr<StreamMaps> read_maps(const uint8_t* data, size_t size, const StreamHeader& h) {
-  ByteReader outer(data, size);
-  uint64_t raw_size = 0;
-  // Every map entry takes at least one byte: bound the inflated size by what the header
-  // implies (frames, labels, groups, and at most min(kMaxModes, 3F) modes of planes per
-  // vertex and level), and by a ratio to the compressed bytes no real map comes near.
-  const uint64_t n = h.num_vertices, f = h.num_frames, k = h.clusters;
-  const uint64_t header_bound = f * 6 + k * (n * 12 + 16) + n * k * 12 + 64 +
-                                2 * (n + 8 * k) * std::min<uint64_t>(kMaxModes, 3 * f) * 6;
-  const uint64_t ratio_bound = uint64_t(size) * 4096 + (uint64_t(1) << 20);
-  MOCAST_RETURN_IF_ERROR(outer.varint_max(raw_size, std::min({header_bound, ratio_bound, uint64_t(1) << 31}),
-                                          "MAPS size"));
-  MOCAST_ASSIGN_OR_RETURN(const std::vector<uint8_t> raw,
-                          zstd_decompress_exact(outer.cursor(), outer.left(), size_t(raw_size), "MAPS"));
-  ByteReader r(raw);
-  StreamMaps maps;
+// The prediction of a block's top plane. With a reference block (the same block of the
+// previous mode) and a sibling (the block before it in the same mode, of the same kind), the
+// median of the reference, the sibling and the plane their gradient gives (LOCO-I's predictor
+// on the mode x block grid); with a reference only, the reference; for mode 0 the block before
+// (the previous group's first block for a group's first, 0 for the very first).
+int predicted_plane(const StreamLayout& layout, const std::vector<int8_t>& planes, uint32_t b) {
+  const int64_t reference = reference_block(layout, b);
+  const Block& block = layout.blocks[b];
+  const bool has_sibling = b > 0 && layout.blocks[b - 1].group == block.group &&
+                           layout.blocks[b - 1].mode == block.mode && layout.blocks[b - 1].kind == block.kind;
+  if (reference >= 0) {
+    const int64_t sibling_reference = has_sibling ? reference_block(layout, b - 1) : -1;
+    if (sibling_reference < 0) return planes[size_t(reference)];
+    const int up = planes[size_t(reference)], left = planes[b - 1], corner = planes[size_t(sibling_reference)];
+    return std::max(std::min(up, left), std::min(std::max(up, left), up + left - corner));
+  }
+  const uint32_t g = block.group;
+  if (b > layout.groups[g].first_block) return planes[b - 1];
+  return g > 0 ? planes[layout.groups[g - 1].first_block] : 0;
+}
+
+// Everything after the labels needs their segment sizes; `shape` is N, F and K.
+struct MapsShape {
+  uint32_t vertices = 0, frames = 0, clusters = 0;
+};
+
+template <class Io>
+Status code_maps(Io& io, const MapsShape& shape, const VertexAdjacency& adj, StreamMaps& maps) {
+  using namespace maps_context;
   uint64_t v = 0;
-  maps.cluster_of_frame.resize(h.num_frames);
-  std::vector<uint32_t> cluster_frame_count(h.clusters, 0);
-  for (uint32_t& c : maps.cluster_of_frame) {
-    MOCAST_RETURN_IF_ERROR(r.varint_max(v, h.clusters - 1, "MAPS frame cluster"));
-    c = uint32_t(v);
+  // 1. The cluster of each frame.
+  if constexpr (Io::kReading) maps.cluster_of_frame.assign(shape.frames, 0);
+  std::vector<uint32_t> cluster_frame_count(shape.clusters, 0);
+  for (uint32_t f = 0; f < shape.frames; ++f) {
+    uint32_t& c = maps.cluster_of_frame[f];
+    if (shape.clusters > 1) {
+      if (f > 0 && io.bit(c == maps.cluster_of_frame[f - 1], kFrameSame)) {
+        c = maps.cluster_of_frame[f - 1];
+      } else {
+        MOCAST_RETURN_IF_ERROR(read_bounded(io, c, kFrameCluster, shape.clusters - 1, "frame cluster", v));
+        c = uint32_t(v);
+      }
+    }
     ++cluster_frame_count[c];
   }
   for (uint32_t count : cluster_frame_count) {
-    if (count == 0) return make_error(ErrorCode::kCorrupt, "MAPS: a cluster has no frames");
+    if (count == 0) return maps_error("a cluster has no frames");
   }
-  maps.labels.resize(h.clusters);
-  std::vector<std::vector<uint32_t>> segment_sizes(h.clusters);
-  for (uint32_t c = 0; c < h.clusters; ++c) {
-    auto& labels = maps.labels[c];
-    labels.reserve(h.num_vertices);
+  // 2. Segment labels per cluster: dense 0..count-1, every segment non-empty and within the
+  // size bound.
+  if constexpr (Io::kReading) maps.labels.assign(shape.clusters, {});
+  std::vector<std::vector<uint32_t>> segment_sizes(shape.clusters);
+  for (uint32_t c = 0; c < shape.clusters; ++c) {
+    std::vector<uint32_t>& labels = maps.labels[c];
+    if constexpr (Io::kReading) labels.assign(shape.vertices, 0);
+    MOCAST_RETURN_IF_ERROR(code_labels(io, adj, labels));
     uint32_t count = 0;
-    while (labels.size() < h.num_vertices) {
-      uint64_t label = 0, run = 0;
-      MOCAST_RETURN_IF_ERROR(r.varint_max(label, h.num_vertices - 1, "MAPS segment label"));
-      MOCAST_RETURN_IF_ERROR(r.varint_max(run, h.num_vertices - 1 - labels.size(), "MAPS label run"));
-      labels.insert(labels.end(), size_t(run + 1), uint32_t(label));
-      count = std::max(count, uint32_t(label) + 1);
-    }
-    // Labels must be dense 0..count-1, every segment non-empty and within the size bound.
+    for (uint32_t l : labels) count = std::max(count, l + 1);
     segment_sizes[c].assign(count, 0);
     for (uint32_t l : labels) ++segment_sizes[c][l];
-    for (uint32_t s : segment_sizes[c]) {
-      if (s == 0) return make_error(ErrorCode::kCorrupt, "MAPS: an empty segment label");
-      if (s > kMaxSegmentVertices) {
-        return make_error(ErrorCode::kLimit, "MAPS: a segment of " + std::to_string(s) + " vertices (at most " +
+    for (uint32_t size : segment_sizes[c]) {
+      if (size == 0) return maps_error("an empty segment label");
+      if (size > kMaxSegmentVertices) {
+        return make_error(ErrorCode::kLimit, "MAPS: a segment of " + std::to_string(size) + " vertices (at most " +
                                                  std::to_string(kMaxSegmentVertices) + ")");
       }
     }
   }
-  maps.group_of_segment.resize(h.clusters);
+  // 3. The group of each segment, dense per cluster.
+  if constexpr (Io::kReading) maps.group_of_segment.assign(shape.clusters, {});
   struct GroupExtent {
     uint32_t cluster = 0, vertices = 0, segments = 0;
   };
   std::vector<GroupExtent> group_extent;
-  for (uint32_t c = 0; c < h.clusters; ++c) {
+  for (uint32_t c = 0; c < shape.clusters; ++c) {
     const size_t segments = segment_sizes[c].size();
-    auto& groups = maps.group_of_segment[c];
-    groups.resize(segments);
+    std::vector<uint32_t>& groups = maps.group_of_segment[c];
+    if constexpr (Io::kReading) groups.assign(segments, 0);
+    if (groups.size() != segments) return maps_error("a group list does not match its segments");
     uint32_t count = 0;
     for (uint32_t& g : groups) {
-      MOCAST_RETURN_IF_ERROR(r.varint_max(v, segments - 1, "MAPS segment group"));
+      MOCAST_RETURN_IF_ERROR(read_bounded(io, g, kGroup, segments - 1, "segment group", v));
       g = uint32_t(v);
       count = std::max(count, g + 1);
     }
@@ -206,51 +285,91 @@ StatusOr<StreamMaps> read_maps(const uint8_t* data, size_t size, const StreamHea
       ++group_extent[first + groups[s]].segments;
     }
     for (size_t g = first; g < group_extent.size(); ++g) {
-      if (group_extent[g].segments == 0) return make_error(ErrorCode::kCorrupt, "MAPS: an empty segment group");
+      if (group_extent[g].segments == 0) return maps_error("an empty segment group");
     }
   }
-  maps.group_classes.resize(group_extent.size());
-  maps.scale_codes.resize(group_extent.size());
-  uint64_t total_blocks = 0;
+  // 4. Per group: its motion class and its modes' scale codes (never increasing).
+  if constexpr (Io::kReading) {
+    maps.group_classes.assign(group_extent.size(), MotionClass::kDrastic);
+    maps.scale_codes.assign(group_extent.size(), {});
+  }
+  if (maps.group_classes.size() != group_extent.size() || maps.scale_codes.size() != group_extent.size()) {
+    return maps_error("classes or scales do not match the groups");
+  }
   for (size_t g = 0; g < group_extent.size(); ++g) {
-    uint8_t b = 0;
-    MOCAST_RETURN_IF_ERROR(r.u8(b, "MAPS motion class"));
-    if (b > 2) return make_error(ErrorCode::kCorrupt, "MAPS: motion class " + std::to_string(b));
-    maps.group_classes[g] = MotionClass(b);
+    const MotionClass cls = maps.group_classes[g];
+    MotionClass& out = maps.group_classes[g];
+    if (!io.bit(cls != MotionClass::kDrastic, kClass)) out = MotionClass::kDrastic;
+    else out = io.bit(cls == MotionClass::kSteady, kClass + 1) ? MotionClass::kSteady : MotionClass::kGentle;
     const uint32_t frames = cluster_frame_count[group_extent[g].cluster];
     const uint64_t max_modes = std::min<uint64_t>({kMaxModes, 3 * uint64_t(frames), group_extent[g].vertices});
-    MOCAST_RETURN_IF_ERROR(r.varint_max(v, max_modes, "MAPS mode count"));
     std::vector<int32_t>& codes = maps.scale_codes[g];
-    codes.resize(size_t(v));
+    MOCAST_RETURN_IF_ERROR(read_bounded(io, codes.size(), kModeCount, max_modes, "mode count", v));
+    if constexpr (Io::kReading) codes.assign(size_t(v), 0);
     for (size_t j = 0; j < codes.size(); ++j) {
       if (j == 0) {
-        int64_t code = 0;
-        MOCAST_RETURN_IF_ERROR(r.svarint(code, "MAPS mode scale"));
-        if (code < -kMaxScaleCode || code > kMaxScaleCode) {
-          return make_error(ErrorCode::kCorrupt, "MAPS: mode scale code " + std::to_string(code));
-        }
-        codes[0] = int32_t(code);
+        const bool negative = io.bit(codes[0] < 0, kScaleSign);
+        MOCAST_RETURN_IF_ERROR(read_bounded(io, uint64_t(std::abs(codes[0])), kScaleFirst, kMaxScaleCode,
+                                            "mode scale code", v));
+        codes[0] = negative ? -int32_t(v) : int32_t(v);
       } else {
-        MOCAST_RETURN_IF_ERROR(r.varint_max(v, uint64_t(codes[j - 1] + kMaxScaleCode), "MAPS mode scale drop"));
+        MOCAST_RETURN_IF_ERROR(read_bounded(io, uint64_t(codes[j - 1] - codes[j]), kScaleDrop,
+                                            uint64_t(codes[j - 1] + kMaxScaleCode), "mode scale drop", v));
         codes[j] = codes[j - 1] - int32_t(v);
       }
     }
-    total_blocks += uint64_t(codes.size()) * (temporal_level_count(frames) + group_extent[g].segments);
   }
-  MOCAST_RETURN_IF_ERROR(r.varint_max(v, std::min<uint64_t>(total_blocks, r.left()), "MAPS block count"));
-  if (v != total_blocks) {
-    return make_error(ErrorCode::kCorrupt, "MAPS has " + std::to_string(v) + " block planes for " +
-                                               std::to_string(total_blocks) + " blocks");
+  // 5. The top plane of every block of the layout the maps define, against its prediction.
+  const StreamLayout layout = make_stream_layout(shape.vertices, maps);
+  std::vector<int8_t>& planes = maps.block_top_plane;
+  if constexpr (Io::kReading) planes.assign(layout.blocks.size(), 0);
+  if (planes.size() != layout.blocks.size()) return maps_error("the block planes do not match the blocks");
+  bool previous_changed = false;
+  for (uint32_t b = 0; b < planes.size(); ++b) {
+    const int predicted = predicted_plane(layout, planes, b);
+    const int spatial = layout.blocks[b].kind == BlockKind::kSpatial ? 1 : 0;
+    const int has_reference = reference_block(layout, b) >= 0 ? 1 : 0;
+    const int delta = planes[b] - predicted;
+    int decoded = predicted;
+    previous_changed = io.bit(delta != 0, kPlaneChanged + 4 * spatial + 2 * has_reference + (previous_changed ? 1 : 0));
+    if (previous_changed) {
+      const bool negative = io.bit(delta < 0, kPlaneSign + 2 * spatial + has_reference);
+      MOCAST_RETURN_IF_ERROR(read_bounded(io, uint64_t(std::abs(delta)) - (delta != 0 ? 1 : 0),
+                                          kPlaneMagnitude + kGamma * spatial, 31, "block plane change", v));
+      decoded += negative ? -int(v) - 1 : int(v) + 1;
+    }
+    if (io.ended()) return maps_error("the section ends early");
+    if (decoded < -1 || decoded > 30) return maps_error("block plane " + std::to_string(decoded));
+    planes[b] = int8_t(decoded);
   }
-  const StreamLayout layout = make_stream_layout(h.num_vertices, maps);
-  maps.block_top_plane.resize(size_t(v));
-  for (uint32_t b = 0; b < maps.block_top_plane.size(); ++b) {
-    int64_t s = 0;
-    MOCAST_RETURN_IF_ERROR(r.svarint(s, "MAPS block plane"));
-    s += reference_plane(layout, maps.block_top_plane, b);
-    if (s < -1 || s > 30) return make_error(ErrorCode::kCorrupt, "MAPS: block plane " + std::to_string(s));
-    maps.block_top_plane[b] = int8_t(s);
-  }
+  return Status::ok_status();
+}
+
+}  // namespace
+
+std::vector<uint8_t> write_maps(const StreamMaps& maps, const VertexAdjacency& adjacency) {
+  MapsShape shape;
+  shape.vertices = adjacency.num_vertices();
+  shape.frames = uint32_t(maps.cluster_of_frame.size());
+  shape.clusters = uint32_t(maps.labels.size());
+  StreamMaps coded = maps;
+  MapsWriter writer;
+  const Status status = code_maps(writer, shape, adjacency, coded);
+  assert(status.ok() && "write_maps: maps the format cannot hold");
+  (void)status;
+  return writer.finish();
+}
+
+StatusOr<StreamMaps> read_maps(const uint8_t* data, size_t size, const StreamHeader& h,
+                               const VertexAdjacency& adjacency) {
+  if (adjacency.num_vertices() != h.num_vertices) return maps_error("the mesh does not match META");
+  MapsShape shape;
+  shape.vertices = h.num_vertices;
+  shape.frames = h.num_frames;
+  shape.clusters = h.clusters;
+  StreamMaps maps;
+  MapsReader reader(data, size);
+  MOCAST_RETURN_IF_ERROR(code_maps(reader, shape, adjacency, maps));
   return maps;
 }
 

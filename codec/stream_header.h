@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "codec/mesh_graph.h"
 #include "codec/motion_class.h"
 #include "codec/stream_layout.h"
 #include "common/status.h"
@@ -49,10 +50,12 @@ struct StreamMaps : LayoutMaps {
 // frames and its vertex count: the rank of its trajectory matrix).
 inline constexpr uint32_t kMaxSegmentVertices = 1024;
 inline constexpr uint32_t kMaxModes = 4096;
-// zstd-compressed; the reader checks every count against the header and the layout's block
-// count against the planes it holds.
-std::vector<uint8_t> write_maps(const StreamMaps& maps);
-StatusOr<StreamMaps> read_maps(const uint8_t* data, size_t size, const StreamHeader& header);
+// Coded against the mesh (`adjacency`: build_vertex_adjacency of CONN's triangles, coded
+// numbering), so a reader needs CONN decoded first. The reader checks every value against the
+// header and the bounds above, and stops at the first decision past the section's end.
+std::vector<uint8_t> write_maps(const StreamMaps& maps, const VertexAdjacency& adjacency);
+StatusOr<StreamMaps> read_maps(const uint8_t* data, size_t size, const StreamHeader& header,
+                               const VertexAdjacency& adjacency);
 
 // One row per CHNK: what a receiver has after it, measured by the encoder.
 struct RdEntry {

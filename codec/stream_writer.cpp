@@ -165,7 +165,7 @@ Assembled assemble(const Animation& anim, const EncodeOptions& options, const Tr
   std::vector<std::pair<uint32_t, std::vector<uint8_t>>> sections;
   sections.emplace_back(kSectionMeta, write_meta(header));
   sections.emplace_back(kSectionConnectivity, t.connectivity);
-  sections.emplace_back(kSectionMaps, write_maps(maps));
+  sections.emplace_back(kSectionMaps, write_maps(maps, *t.adjacency));
   if (options.store_vertex_order) sections.emplace_back(kSectionVertexOrder, t.vertex_order);
   std::vector<RdEntry> table = rd;
   table.resize(chunks.size());

@@ -70,8 +70,9 @@ struct Candidate {
 // vertices before i. Encoder and decoder call predict(i) then assign(i, ...), in coded order.
 class OrderModel {
  public:
-  OrderModel(const std::vector<uint32_t>& triangles, uint32_t n)
-      : unused(n), adjacency_(build_vertex_adjacency(n, triangles)), triangles_(triangles), original_(n, 0) {
+  OrderModel(const std::vector<uint32_t>& triangles, const VertexAdjacency& adjacency)
+      : unused(adjacency.num_vertices()), adjacency_(adjacency), triangles_(triangles), original_(adjacency.num_vertices(), 0) {
+    const uint32_t n = adjacency.num_vertices();
     incident_offsets_.assign(size_t(n) + 1, 0);
     for (uint32_t v : triangles) ++incident_offsets_[size_t(v) + 1];
     for (uint32_t v = 0; v < n; ++v) incident_offsets_[v + 1] += incident_offsets_[v];
@@ -144,7 +145,7 @@ class OrderModel {
     candidates_.push_back({uint32_t(value), kind});
   }
 
-  VertexAdjacency adjacency_;
+  const VertexAdjacency& adjacency_;
   const std::vector<uint32_t>& triangles_;
   std::vector<uint32_t> incident_offsets_, incident_;  // vertex -> its triangles
   std::vector<uint32_t> original_;
@@ -156,35 +157,16 @@ class OrderModel {
 
 int candidate_context(const Candidate& c, size_t position) { return int(c.kind) * kMaxCandidates + int(position); }
 
-// Elias gamma of value + 1: adaptive length, the first mantissa bit adaptive per length.
-void put_gamma(RangeEncoder& rc, uint32_t value) {
-  const uint64_t v = uint64_t(value) + 1;
-  const int bits = int(std::bit_width(v));  // 1..33
-  for (int i = 1; i < bits; ++i) rc.put_bit(1, kGammaLengthBase + i - 1);
-  if (bits < 33) rc.put_bit(0, kGammaLengthBase + bits - 1);
-  for (int i = bits - 2; i >= 0; --i) {
-    const uint32_t bit = uint32_t(v >> i) & 1u;
-    if (i == bits - 2) rc.put_bit(bit, kGammaMantissaBase + bits);
-    else rc.put_direct_bits(bit, 1);
-  }
-}
-
-uint64_t get_gamma(RangeDecoder& rc) {
-  int bits = 1;
-  while (bits < 33 && rc.get_bit(kGammaLengthBase + bits - 1)) ++bits;
-  uint64_t v = 1;
-  for (int i = bits - 2; i >= 0; --i) {
-    v = (v << 1) | (i == bits - 2 ? rc.get_bit(kGammaMantissaBase + bits) : rc.get_direct_bits(1));
-  }
-  return v - 1;
-}
+void put_gamma(RangeEncoder& rc, uint32_t value) { put_elias_gamma(rc, value, kGammaLengthBase, kGammaMantissaBase); }
+uint64_t get_gamma(RangeDecoder& rc) { return get_elias_gamma(rc, kGammaLengthBase, kGammaMantissaBase); }
 
 }  // namespace
 
-std::vector<uint8_t> write_vertex_order(const std::vector<uint32_t>& new_to_old,
-                                        const std::vector<uint32_t>& triangles) {
+std::vector<uint8_t> write_vertex_order(const std::vector<uint32_t>& new_to_old, const std::vector<uint32_t>& triangles,
+                                        const VertexAdjacency& adjacency) {
+  assert(adjacency.num_vertices() == new_to_old.size());
   const uint32_t n = uint32_t(new_to_old.size());
-  OrderModel model(triangles, n);
+  OrderModel model(triangles, adjacency);
   RangeEncoder rc(kContextCount);
   for (uint32_t i = 0; i < n; ++i) {
     model.predict(i);
@@ -207,8 +189,10 @@ std::vector<uint8_t> write_vertex_order(const std::vector<uint32_t>& new_to_old,
 }
 
 StatusOr<std::vector<uint32_t>> read_vertex_order(const uint8_t* data, size_t size,
-                                                  const std::vector<uint32_t>& triangles, uint32_t num_vertices) {
-  OrderModel model(triangles, num_vertices);
+                                                  const std::vector<uint32_t>& triangles,
+                                                  const VertexAdjacency& adjacency) {
+  const uint32_t num_vertices = adjacency.num_vertices();
+  OrderModel model(triangles, adjacency);
   RangeDecoder rc(data, size, kContextCount);
   std::vector<uint32_t> order(num_vertices);
   for (uint32_t i = 0; i < num_vertices; ++i) {

@@ -169,4 +169,35 @@ class RangeDecoder {
   bool exhausted_ = false;
 };
 
+// Elias gamma of value + 1 over a range coder, for integers whose small values are common:
+// the length L = bit_width(value + 1) (1..33) in unary, L - 1 ones and a zero (omitted for
+// L = 33), the k-th of them with context length_contexts + k (33 contexts); then the L - 1
+// bits of value + 1 below its leading one, MSB first, the first of them with context
+// first_mantissa_contexts + L (contexts up to + 33; -1: no context, like the others, which
+// are direct bits of probability 1/2).
+inline void put_elias_gamma(RangeEncoder& rc, uint32_t value, int length_contexts, int first_mantissa_contexts = -1) {
+  const uint64_t v = uint64_t(value) + 1;
+  const int bits = int(64 - __builtin_clzll(v));  // 1..33
+  for (int i = 1; i < bits; ++i) rc.put_bit(1, length_contexts + i - 1);
+  if (bits < 33) rc.put_bit(0, length_contexts + bits - 1);
+  for (int i = bits - 2; i >= 0; --i) {
+    const uint32_t bit = uint32_t(v >> i) & 1u;
+    if (i == bits - 2 && first_mantissa_contexts >= 0) rc.put_bit(bit, first_mantissa_contexts + bits);
+    else rc.put_direct_bits(bit, 1);
+  }
+}
+// The value put_elias_gamma wrote (up to 2^33 - 2 from corrupt bytes: callers bound it).
+inline uint64_t get_elias_gamma(RangeDecoder& rc, int length_contexts, int first_mantissa_contexts = -1) {
+  int bits = 1;
+  while (bits < 33 && rc.get_bit(length_contexts + bits - 1)) ++bits;
+  uint64_t v = 1;
+  for (int i = bits - 2; i >= 0; --i) {
+    const bool modelled = i == bits - 2 && first_mantissa_contexts >= 0;
+    v = (v << 1) | (modelled ? rc.get_bit(first_mantissa_contexts + bits) : rc.get_direct_bits(1));
+  }
+  return v - 1;
+}
+inline constexpr int kEliasGammaLengthContexts = 33;
+inline constexpr int kEliasGammaMantissaContexts = 34;  // indexed by L = 2..33
+
 }  // namespace mocast

@@ -3,6 +3,7 @@
 // malformed input; and the frame-skipping KG on a real sequence (cow).
 #include <catch2/catch.hpp>
 #include <cstring>
+#include <random>
 
 #include "codec/chunk_filter.h"
 #include "codec/container.h"
@@ -11,6 +12,8 @@
 #include "codec/format_version.h"
 #include "codec/gft.h"
 #include "codec/mesh_graph.h"
+#include "codec/stream_description.h"
+#include "codec/stream_header.h"
 #include "codec/trajectory_basis.h"
 #include "common/bytes.h"
 #include "common/io.h"
@@ -497,4 +500,43 @@ TEST_CASE("a partial trajectory eigensolve gives the dense solve's modes above i
       REQUIRE((partial.directions.col(j) - dense.directions.col(j)).cwiseAbs().maxCoeff() < 1e-6);
     }
   }
+}
+
+TEST_CASE("MAPS coded against the mesh reads back to the bytes it was written from; cut or damaged it fails cleanly",
+          "[codec][reject]") {
+  const std::vector<uint8_t>& file = small_file();
+  auto description = describe_stream(file.data(), file.size());
+  REQUIRE(description.ok());
+  const SectionEntry& entry = *description->index.find(kSectionMaps);
+  const std::vector<uint8_t> bytes(file.begin() + std::ptrdiff_t(entry.offset),
+                                   file.begin() + std::ptrdiff_t(entry.offset + entry.length));
+  auto maps = read_maps(bytes.data(), bytes.size(), description->header, description->adjacency);
+  REQUIRE(maps.ok());
+  CHECK(maps->labels.size() == 3);  // small_options: 3 clusters
+  CHECK(maps->block_top_plane.size() == description->layout.blocks.size());
+  CHECK(write_maps(*maps, description->adjacency) == bytes);
+
+  // The coder's flush may leave the last byte or two undetermining; any shorter cut is an error.
+  for (size_t cut = 0; cut + 2 < bytes.size(); cut += 1 + cut / 8) {
+    INFO("cut at " << cut << " of " << bytes.size());
+    auto r = read_maps(bytes.data(), cut, description->header, description->adjacency);
+    REQUIRE(!r.ok());
+    CHECK(r.status().code() == ErrorCode::kCorrupt);
+  }
+  std::mt19937 rng(3);
+  int refused = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    std::vector<uint8_t> damaged = bytes;
+    for (int k = 0; k < 1 + trial % 5; ++k) damaged[rng() % damaged.size()] = uint8_t(rng());
+    auto r = read_maps(damaged.data(), damaged.size(), description->header, description->adjacency);
+    if (r.ok()) {
+      // Whatever it decodes to is a map the layout can be built from.
+      REQUIRE(r->labels.size() == 3);
+      REQUIRE(r->block_top_plane.size() == make_stream_layout(description->header.num_vertices, *r).blocks.size());
+    } else {
+      ++refused;
+      CHECK((r.status().code() == ErrorCode::kCorrupt || r.status().code() == ErrorCode::kLimit));
+    }
+  }
+  CHECK(refused > 200);
 }

@@ -266,8 +266,9 @@ CodedMesh coded_mesh(const Mesh& m) {
 }
 
 size_t vertex_order_round_trip(const std::vector<uint32_t>& new_to_old, const std::vector<uint32_t>& triangles) {
-  const std::vector<uint8_t> bytes = write_vertex_order(new_to_old, triangles);
-  auto back = read_vertex_order(bytes.data(), bytes.size(), triangles, uint32_t(new_to_old.size()));
+  const VertexAdjacency adjacency = build_vertex_adjacency(uint32_t(new_to_old.size()), triangles);
+  const std::vector<uint8_t> bytes = write_vertex_order(new_to_old, triangles, adjacency);
+  auto back = read_vertex_order(bytes.data(), bytes.size(), triangles, adjacency);
   REQUIRE(back.ok());
   REQUIRE(*back == new_to_old);
   return bytes.size();
@@ -336,10 +337,11 @@ TEST_CASE("vertex order: any permutation round trips", "[connectivity]") {
 TEST_CASE("vertex order: truncated and garbage sections fail cleanly or give a permutation", "[connectivity]") {
   const Mesh m = shared_mesh(std::string(MOCAST_TEST_DATA_DIR) + "/pcow/1.obj");
   const CodedMesh coded = coded_mesh(m);
-  const std::vector<uint8_t> bytes = write_vertex_order(coded.new_to_old, coded.triangles);
+  const VertexAdjacency adjacency = build_vertex_adjacency(m.vertices, coded.triangles);
+  const std::vector<uint8_t> bytes = write_vertex_order(coded.new_to_old, coded.triangles, adjacency);
   for (size_t cut : {size_t(0), size_t(1), bytes.size() / 2, bytes.size() - 1}) {
     // The coder's flush may leave the last byte or two undetermining: then the result is exact.
-    auto r = read_vertex_order(bytes.data(), cut, coded.triangles, m.vertices);
+    auto r = read_vertex_order(bytes.data(), cut, coded.triangles, adjacency);
     INFO("cut at " << cut);
     if (cut + 2 < bytes.size()) REQUIRE(!r.ok());
     if (r.ok()) {
@@ -353,7 +355,7 @@ TEST_CASE("vertex order: truncated and garbage sections fail cleanly or give a p
     std::vector<uint8_t> garbage = bytes;
     for (int k = 0; k < 1 + trial % 8; ++k) garbage[rng() % garbage.size()] = uint8_t(rng());
     if (trial % 3 == 0) garbage.resize(rng() % (garbage.size() + 1));
-    auto r = read_vertex_order(garbage.data(), garbage.size(), coded.triangles, m.vertices);
+    auto r = read_vertex_order(garbage.data(), garbage.size(), coded.triangles, adjacency);
     if (r.ok()) {
       REQUIRE(r->size() == m.vertices);
       REQUIRE(is_permutation_of_n(*r));

@@ -36,7 +36,7 @@ using test::read_bytes;
 // No vertex of any prefix's decode is further from its place than this many times the
 // prefix's RMS vertex error (which its KG fixes, and the KG is the table's): the error is spread
 // over the mesh, never a few vertices far off. A misplaced vertex, segment or frame that the
-// aggregate KG could absorb fails here. 4.0's file: 6.6 (base packet) to 12.9 (chunk 1).
+// aggregate KG could absorb fails here. 5.0's file: 6.8 (base packet) to 12.3 (chunk 1).
 constexpr double kMaxToRmsError = 20;
 
 // Decodes `file` chunk by chunk and checks each prefix against the RD table and the sample.
@@ -61,7 +61,7 @@ void check_against_rd_table(const std::vector<uint8_t>& file, const Animation& o
     worst = std::max(worst, double(std::fabs(original.positions[i] - decoded.positions[i])));
   }
   INFO("largest coordinate error " << worst / diagonal << " of the diagonal");
-  REQUIRE(worst <= 0.002 * diagonal);  // 0.0006 of the diagonal for 3.0 and 4.0
+  REQUIRE(worst <= 0.002 * diagonal);  // 0.0006 of the diagonal for 3.0 to 5.0
 }
 
 }  // namespace

@@ -21,14 +21,17 @@
 #include <filesystem>
 #include <fstream>
 #include <new>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "codec/connectivity.h"
 #include "codec/container.h"
 #include "codec/decoder.h"
 #include "codec/encoder.h"
 #include "codec/input.h"
+#include "codec/mesh_graph.h"
 #include "codec/stream_header.h"
 #include "common/atomic_file.h"
 #include "common/bytes.h"
@@ -422,6 +425,13 @@ StreamMaps forged_maps(const StreamHeader& h, uint32_t per_cluster) {
   return m;
 }
 
+// The mesh MAPS is coded against: CONN decoded with META's counts.
+VertexAdjacency coded_adjacency(const std::vector<uint8_t>& conn, const StreamHeader& h) {
+  auto decoded = decode_connectivity(conn.data(), conn.size(), h.num_vertices, h.num_triangles);
+  REQUIRE(decoded.ok());
+  return build_vertex_adjacency(h.num_vertices, decoded->triangles);
+}
+
 struct Outcome {
   int exit_code = 0;
   double seconds = 0;
@@ -519,14 +529,20 @@ TEST_CASE("hostile .mocast: cluster counts the frames cannot hold are refused", 
 
 TEST_CASE("hostile .mocast: segments beyond the format's bound are refused before any basis is built",
           "[hostile][decoder]") {
-  // One segment of 1089 vertices (33 x 33), and the issue's 3,000 and 30,000 (which cost seconds
-  // or aborted): META's vertex count forged, MAPS consistent with it.
-  for (uint32_t n : {1089u, 3000u, 30000u}) {
+  // One segment of 1089 vertices (33 x 33), and about the issue's 3,000 and 30,000 (which cost
+  // seconds or aborted): the grid's META, CONN of a 55 x 55 or 174 x 174 grid, MAPS consistent
+  // with them (MAPS is coded against CONN's mesh).
+  for (uint32_t side : {33u, 55u, 174u}) {
+    const uint32_t n = side * side;
     Sections sections = sections_of(encode_grid(6, 6));
     StreamHeader h = meta_of(sections);
+    const std::vector<uint32_t> triangles = test::wave_grid(side, 1).triangles;
     h.num_vertices = n;
+    h.num_triangles = uint32_t(triangles.size() / 3);
     section(sections, kSectionMeta) = write_meta(h);
-    section(sections, kSectionMaps) = write_maps(forged_maps(h, 1));
+    section(sections, kSectionConnectivity) = encode_connectivity(triangles, n).bytes;
+    section(sections, kSectionMaps) =
+        write_maps(forged_maps(h, 1), coded_adjacency(section(sections, kSectionConnectivity), h));
     check_refused("segment-" + std::to_string(n), write_container(sections), ErrorCode::kLimit,
                   "a segment of " + std::to_string(n) + " vertices");
   }
@@ -539,7 +555,8 @@ TEST_CASE("hostile .mocast: the largest segment the format allows decodes in bou
   Sections sections = sections_of(file);
   const std::vector<uint8_t>& maps_bytes = section(sections, kSectionMaps);
   const StreamHeader h = meta_of(sections);
-  auto maps = read_maps(maps_bytes.data(), maps_bytes.size(), h);
+  auto maps = read_maps(maps_bytes.data(), maps_bytes.size(), h,
+                        coded_adjacency(section(sections, kSectionConnectivity), h));
   REQUIRE(maps.ok());
   REQUIRE(maps->labels.size() == 1);
   REQUIRE(*std::max_element(maps->labels[0].begin(), maps->labels[0].end()) == 0);
@@ -553,35 +570,21 @@ TEST_CASE("hostile .mocast: the largest segment the format allows decodes in bou
 
 TEST_CASE("hostile .mocast: many clusters of many vertices cost no more than the size limits allow",
           "[hostile][decoder]") {
-  // A few KB of MAPS (zstd of repeated runs) can claim 4,096 clusters x 2^19 vertices = 8 GB of
+  // A few KB of MAPS can claim 4,096 clusters x 2^19 vertices = 8 GB of
   // segment labels. The CLI's size limits (N x F, --max-memory) must refuse it from META alone,
-  // before MAPS is inflated, and say which limit and flag.
+  // before MAPS is read, and say which limit and flag.
   Sections sections = sections_of(encode_grid(6, 6));
   StreamHeader h = meta_of(sections);
   h.num_vertices = 1u << 19;
   h.num_frames = 4096;
   h.clusters = 4096;
   section(sections, kSectionMeta) = write_meta(h);
-  // MAPS written by hand (write_maps would need the 8 GB of labels itself): every frame its
-  // own cluster, 512 segments of 1024 vertices in one group per cluster, no modes.
-  ByteWriter raw;
-  for (uint32_t f = 0; f < h.num_frames; ++f) raw.varint(f);
-  for (uint32_t c = 0; c < h.clusters; ++c)
-    for (uint32_t s = 0; s < 512; ++s) {
-      raw.varint(s);
-      raw.varint(1023);
-    }
-  for (uint32_t c = 0; c < h.clusters; ++c)
-    for (uint32_t s = 0; s < 512; ++s) raw.varint(0);
-  for (uint32_t c = 0; c < h.clusters; ++c) {
-    raw.u8(2);
-    raw.varint(0);
-  }
-  raw.varint(0);
-  ByteWriter maps;
-  maps.varint(raw.data().size());
-  zstd_compress_append(raw.data().data(), raw.data().size(), 19, maps.data());
-  section(sections, kSectionMaps) = maps.take();
+  // MAPS: 4 KB of noise (write_maps would need the 8 GB of labels itself); the limits must
+  // refuse the file before MAPS is read.
+  std::mt19937 noise(5);
+  std::vector<uint8_t> maps(4096);
+  for (uint8_t& byte : maps) byte = uint8_t(noise());
+  section(sections, kSectionMaps) = maps;
   const std::vector<uint8_t> file = write_container(sections);
   CHECK(file.size() < 64 * 1024);
   const std::string dir = scratch("forged-clusters");

@@ -116,17 +116,16 @@ Status prepare(const Animation& anim, int threads, Shared& s) {
   const Cluster& cluster = analysis.clusters.at(0);
   for (const Segment& seg : cluster.segments) s.segments.push_back(seg.vertices);
   // The segment map as the decoder needs it, in mocast's own MAPS format (codec/FORMAT.md) for
-  // one cluster: run-length labels in traversal order, all segments in one group with no
-  // modes, no block planes; zstd.
+  // one cluster: labels coded against the mesh, all segments in one group with no modes,
+  // no block planes.
   StreamMaps maps;
   maps.cluster_of_frame.assign(s.F, 0);
   maps.labels.push_back(cluster.segment_of_vertex);
   maps.group_of_segment.emplace_back(cluster.segments.size(), 0);
   maps.group_classes.push_back(MotionClass::kDrastic);
   maps.scale_codes.emplace_back();
-  s.map_bytes = write_maps(maps).size();
-
   const VertexAdjacency adjacency = build_vertex_adjacency(s.N, s.coded.triangles);
+  s.map_bytes = write_maps(maps, adjacency).size();
   std::vector<const std::vector<uint32_t>*> lists;
   for (const auto& seg : s.segments) lists.push_back(&seg);
   ThreadPool pool(threads);
