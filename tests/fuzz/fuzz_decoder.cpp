@@ -5,11 +5,11 @@
 // - the progressive path as a client drives it: ProgressiveDecoder::open() on the whole input,
 //   then add_chunk() for every CHNK section the index lists, clipped to the bytes present (a
 //   truncated transfer), then reconstruct(); the result has the shape the header declares;
-// - a quarter of the inputs (by a hash of the bytes, so a crash reproduces) also go through
-//   decode_file(), and when it succeeds the two decodes must agree bit for bit (positions and
-//   triangles): the GFT basis rebuild must not depend on thread scheduling or uninitialised
-//   memory;
-// - another quarter are decoded once more with frame skipping k1 = 2, k2 = 3: the
+// - a quarter of the inputs open() took (by a hash of the bytes, so a crash reproduces) also
+//   go through decode_file(), and when it succeeds the two decodes must agree bit for bit
+//   (positions and triangles): the GFT basis rebuild must not depend on thread scheduling or
+//   uninitialised memory;
+// - another quarter of them are decoded once more with frame skipping k1 = 2, k2 = 3: the
 //   fill-from-nearest-frame path on unfiltered chunks.
 // Every decode costs a basis rebuild (dense eigensolves, slow under the sanitizers), so the
 // extra decodes are sampled rather than done for every input.
