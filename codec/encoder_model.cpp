@@ -23,6 +23,26 @@ int32_t quantise_value(double value) {
   return int32_t(std::clamp(rounded, -1073741823.0, 1073741823.0));
 }
 
+// SPIHT codes a +-1 that sits alone in its tree (its parent and children zero) with the set
+// decisions of its whole path: several bits. Below this magnitude (in steps) the distortion it
+// removes is worth less than those bits, so the encoder zeroes such spatial coefficients.
+constexpr double kLoneOneThreshold = 0.8;
+
+// Zeroes the lone +-1 coefficients of one spatial block: `q` its quantised coefficients (one
+// segment's spectrum, lowest frequency first, in spiht.h's tree: the children of t >= 1 are 2t
+// and 2t + 1), `value` what they were quantised from.
+void zero_lone_ones(Eigen::Ref<Eigen::VectorXi> q, const Eigen::Ref<const Eigen::VectorXd>& value, double step) {
+  const Eigen::Index n = q.size();
+  const Eigen::VectorXi quantised = q;
+  auto zero = [&](Eigen::Index t) { return t >= n || quantised(t) == 0; };
+  for (Eigen::Index t = 2; t < n; ++t) {
+    if (std::abs(quantised(t)) == 1 && std::abs(value(t)) < kLoneOneThreshold * step && zero(t / 2) &&
+        zero(2 * t) && zero(2 * t + 1)) {
+      q(t) = 0;
+    }
+  }
+}
+
 // Modes whose scale is below this many steps are not tried: every coefficient of both of their
 // factors is below the dead zone.
 constexpr double kModeFloor = 0.25;
@@ -118,6 +138,13 @@ QuantisedGroup quantise_group(const GroupSignal& signal, const std::vector<doubl
   out.spatial.resize(a.rows(), k);
   for (Eigen::Index j = 0; j < k; ++j) {
     for (Eigen::Index i = 0; i < a.rows(); ++i) out.spatial(i, j) = quantise_value(a(i, j) / step);
+  }
+  for (size_t s = 0; s < signal.segment_rows.size(); ++s) {
+    const Eigen::Index first = signal.segment_rows[s];
+    const Eigen::Index end = s + 1 < signal.segment_rows.size() ? Eigen::Index(signal.segment_rows[s + 1]) : a.rows();
+    for (Eigen::Index j = 0; j < k; ++j) {
+      zero_lone_ones(out.spatial.col(j).segment(first, end - first), a.col(j).segment(first, end - first), step);
+    }
   }
   // A mode needs both factors: drop the temporal data of a mode whose spatial factor quantised
   // to zero, a mode whose distortion decrease does not pay for its bits (prune_mode), and the
