@@ -37,7 +37,6 @@ struct Session {
   FrameSkip skip;
   Animation anim;
   std::vector<float> frame;          // the last mc_reconstruct_frame() result
-  std::vector<uint32_t> new_to_old;  // coded -> output vertex numbering (empty: the same)
   std::vector<float> colors;         // clusters * N * 3, the last mc_colors() result
   // The chunk being fetched with frame skipping: its header and the ranges to fetch.
   ChunkHeader chunk_header;
@@ -128,7 +127,6 @@ EMSCRIPTEN_KEEPALIVE int mc_open(Session* s, const uint8_t* data, int size, int 
   options.skip = s->skip;
   s->decoder = ProgressiveDecoder();
   if (Status st = s->decoder.open(data, size_t(size), options); !st.ok()) return fail(s, st);
-  s->new_to_old = s->decoder.vertex_order();
   s->run = StreamRun(uint32_t(s->index.chunk_sections.size()), s->run.limits());
   std::vector<float> kg;
   for (const RdEntry& r : s->description.rd_table) kg.push_back(r.kg_error);
@@ -231,6 +229,7 @@ EMSCRIPTEN_KEEPALIVE int mc_cluster_of_frame(Session* s, int f) {
 }
 EMSCRIPTEN_KEEPALIVE const float* mc_colors(Session* s, int mode) {
   const StreamLayout& layout = s->decoder.layout();
+  const std::vector<uint32_t>& new_to_old = s->decoder.vertex_order();  // coded -> output (empty: the same)
   const size_t n = layout.num_vertices, clusters = layout.cluster_frames.size();
   s->colors.assign(clusters * n * 3, 0.7f);
   for (uint32_t seg = 0; seg < layout.segments.size(); ++seg) {
@@ -238,7 +237,7 @@ EMSCRIPTEN_KEEPALIVE const float* mc_colors(Session* s, int mode) {
     if (cs.cluster >= clusters) continue;
     for (uint32_t v : cs.vertices) {
       if (v >= n) continue;
-      const size_t out = s->new_to_old.empty() ? v : s->new_to_old[v];
+      const size_t out = new_to_old.empty() ? v : new_to_old[v];
       float* rgb = s->colors.data() + (cs.cluster * n + out) * 3;
       if (mode == 0) segment_color(seg, rgb);
       else class_color(cs.motion_class, rgb);
