@@ -124,6 +124,7 @@ class MapsWriter {
     return value;
   }
   bool ended() const { return false; }
+  uint64_t decision_budget() const { return UINT64_MAX; }
   std::vector<uint8_t> finish() { return rc_.finish(); }
 
  private:
@@ -133,13 +134,18 @@ class MapsWriter {
 class MapsReader {
  public:
   static constexpr bool kReading = true;
-  MapsReader(const uint8_t* data, size_t size) : rc_(data, size, maps_context::kCount) {}
+  MapsReader(const uint8_t* data, size_t size) : rc_(data, size, maps_context::kCount), size_(size) {}
   bool bit(bool, int context) { return rc_.get_bit(context) != 0; }
   uint64_t gamma(uint64_t, int contexts) { return get_elias_gamma(rc_, contexts, contexts + kEliasGammaLengthContexts); }
   bool ended() const { return rc_.exhausted(); }
+  // Every decision costs at least -log2(2017 / 2048) = 0.022 bits (the coder's probabilities
+  // stop at 31 / 2048 from either end), so the section's bytes bound how many it holds: a
+  // reader checks counts against this before it allocates for them.
+  uint64_t decision_budget() const { return 364 * (uint64_t(size_) + 8); }
 
  private:
   RangeDecoder rc_;
+  size_t size_;
 };
 
 Status maps_error(const std::string& what) { return make_error(ErrorCode::kCorrupt, "MAPS: " + what); }
@@ -160,6 +166,7 @@ template <class Io>
 Status code_labels(Io& io, const VertexAdjacency& adj, std::vector<uint32_t>& labels) {
   using namespace maps_context;
   const uint32_t n = adj.num_vertices();
+  if constexpr (Io::kReading) labels.clear();  // grows with the decisions read, not with N
   uint32_t next_new = 0;
   std::vector<std::pair<uint32_t, uint32_t>> votes;  // (label, count)
   for (uint32_t i = 0; i < n; ++i) {
@@ -173,22 +180,24 @@ Status code_labels(Io& io, const VertexAdjacency& adj, std::vector<uint32_t>& la
       return x.second != y.second ? x.second > y.second : x.first < y.first;
     });
     const int distinct = int(std::min<size_t>(votes.size(), 3));
+    uint32_t label = Io::kReading ? 0 : labels[i];
     bool found = false;
     for (int k = 0; k < distinct && !found; ++k) {
-      found = io.bit(labels[i] == votes[size_t(k)].first, kLabelCandidate + 3 * (distinct - 1) + k);
-      if (found) labels[i] = votes[size_t(k)].first;
+      found = io.bit(label == votes[size_t(k)].first, kLabelCandidate + 3 * (distinct - 1) + k);
+      if (found) label = votes[size_t(k)].first;
     }
     if (!found) {
-      if (io.bit(labels[i] == next_new, kLabelNew + (votes.empty() ? 0 : 1))) {
-        labels[i] = next_new;
+      if (io.bit(label == next_new, kLabelNew + (votes.empty() ? 0 : 1))) {
+        label = next_new;
       } else {
-        uint64_t label = 0;
-        MOCAST_RETURN_IF_ERROR(read_bounded(io, labels[i], kLabelValue, n - 1, "segment label", label));
-        labels[i] = uint32_t(label);
+        uint64_t value = 0;
+        MOCAST_RETURN_IF_ERROR(read_bounded(io, label, kLabelValue, n - 1, "segment label", value));
+        label = uint32_t(value);
       }
     }
     if (io.ended()) return maps_error("the section ends early");
-    next_new = std::max(next_new, labels[i] + 1);
+    if constexpr (Io::kReading) labels.push_back(label);
+    next_new = std::max(next_new, label + 1);
   }
   return Status::ok_status();
 }
@@ -247,7 +256,6 @@ Status code_maps(Io& io, const MapsShape& shape, const VertexAdjacency& adj, Str
   std::vector<std::vector<uint32_t>> segment_sizes(shape.clusters);
   for (uint32_t c = 0; c < shape.clusters; ++c) {
     std::vector<uint32_t>& labels = maps.labels[c];
-    if constexpr (Io::kReading) labels.assign(shape.vertices, 0);
     MOCAST_RETURN_IF_ERROR(code_labels(io, adj, labels));
     uint32_t count = 0;
     for (uint32_t l : labels) count = std::max(count, l + 1);
@@ -319,7 +327,16 @@ Status code_maps(Io& io, const MapsShape& shape, const VertexAdjacency& adj, Str
       }
     }
   }
-  // 5. The top plane of every block of the layout the maps define, against its prediction.
+  // 5. The top plane of every block of the layout the maps define, against its prediction. Each
+  // block costs a decision: a count the bytes cannot hold is refused before the layout is built.
+  uint64_t total_blocks = 0;
+  for (size_t g = 0; g < group_extent.size(); ++g) {
+    const uint32_t frames = cluster_frame_count[group_extent[g].cluster];
+    total_blocks += uint64_t(maps.scale_codes[g].size()) * (temporal_level_count(frames) + group_extent[g].segments);
+  }
+  if (total_blocks > io.decision_budget()) {
+    return maps_error(std::to_string(total_blocks) + " blocks cannot be coded in the section's bytes");
+  }
   const StreamLayout layout = make_stream_layout(shape.vertices, maps);
   std::vector<int8_t>& planes = maps.block_top_plane;
   if constexpr (Io::kReading) planes.assign(layout.blocks.size(), 0);
