@@ -18,7 +18,6 @@
 #include "codec/chunk_filter.h"
 #include "codec/container.h"
 #include "codec/decoder.h"
-#include "codec/stream_description.h"
 #include "codec/stream_policy.h"
 #include "common/animation.h"
 #include "common/metrics.h"
@@ -32,7 +31,6 @@ struct Session {
   std::string error;
   ContainerIndex index;
   bool indexed = false;
-  StreamDescription description;
   ProgressiveDecoder decoder;
   FrameSkip skip;
   Animation anim;
@@ -118,9 +116,6 @@ EMSCRIPTEN_KEEPALIVE double mc_chunk_length(Session* s, int c) {
 // Opens the decoder on the base packet (the file prefix [0, base_end)) for a session with
 // frame skipping k1/k2.
 EMSCRIPTEN_KEEPALIVE int mc_open(Session* s, const uint8_t* data, int size, int k1, int k2) {
-  StatusOr<StreamDescription> d = describe_stream(data, size_t(size));
-  if (!d.ok()) return fail(s, d.status());
-  s->description = std::move(d).value();
   s->skip = {uint32_t(k1), uint32_t(k2)};
   DecoderOptions options;
   options.threads = 1;
@@ -129,7 +124,7 @@ EMSCRIPTEN_KEEPALIVE int mc_open(Session* s, const uint8_t* data, int size, int 
   if (Status st = s->decoder.open(data, size_t(size), options); !st.ok()) return fail(s, st);
   s->run = StreamRun(uint32_t(s->index.chunk_sections.size()), s->run.limits());
   std::vector<float> kg;
-  for (const RdEntry& r : s->description.rd_table) kg.push_back(r.kg_error);
+  for (const RdEntry& r : s->decoder.rd_table()) kg.push_back(r.kg_error);
   s->run.set_kg_after(std::move(kg));
   s->run.sent(uint64_t(size));  // the base packet is in
   return 0;
@@ -141,7 +136,7 @@ EMSCRIPTEN_KEEPALIVE int mc_open(Session* s, const uint8_t* data, int size, int 
 EMSCRIPTEN_KEEPALIVE int mc_chunk_probe_bytes() { return 256; }
 EMSCRIPTEN_KEEPALIVE int mc_chunk_ranges(Session* s, int c, const uint8_t* head, int size) {
   const double length = mc_chunk_length(s, c);
-  StatusOr<ChunkHeader> h = read_chunk_header(head, size_t(size), s->description.layout.units().size());
+  StatusOr<ChunkHeader> h = read_chunk_header(head, size_t(size), s->decoder.is_open() ? s->decoder.layout().units().size() : 0);
   if (!h.ok()) return -fail(s, h.status().with_context("chunk " + std::to_string(c)));
   uint64_t lanes = 0;
   for (uint64_t n : h->lane_bytes) lanes += n;
@@ -210,7 +205,8 @@ EMSCRIPTEN_KEEPALIVE double mc_basis_seconds(Session* s) { return s->decoder.tim
 
 // The KG error (percent) the stream records after payload c (RDTB), or -1.
 EMSCRIPTEN_KEEPALIVE double mc_kg_reported(Session* s, int c) {
-  const auto& rd = s->description.rd_table;
+  if (!s->decoder.is_open()) return -1.0;
+  const auto& rd = s->decoder.rd_table();
   return c >= 0 && size_t(c) < rd.size() ? double(rd[size_t(c)].kg_error) : -1.0;
 }
 // The true KG error of the current reconstruction against `original` (same shape, frame-major).
